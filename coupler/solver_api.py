@@ -1,0 +1,163 @@
+"""The interface every solver implements to take part in a coupled run.
+
+A solver is a plain Python object; `coupler.participant.run` wraps it into an MPI participant.
+Tests use the same objects directly, without MPI.
+
+Interface data (DESIGN §2), all SI, global axes, one row per interface node (the structure's beam nodes):
+
+* kinematics, shape (n, 12): displacement [m] (0:3), rotation vector [rad] (3:6),
+  velocity [m/s] (6:9), angular velocity [rad/s] (9:12);
+* loads, shape (n, 6): force [N] (0:3) and moment [N m] (3:6) exerted by the fluid on the structure.
+
+A solver iteration must be a pure function of (state saved by `begin_step`, input): `solve` may be called
+several times per step (coupling iterations); only `commit` makes the step's result the new state.
+"""
+from __future__ import annotations
+
+import abc
+from dataclasses import dataclass, field
+
+import numpy as np
+
+KINEMATICS_WIDTH = 12
+LOADS_WIDTH = 6
+
+#: name -> column slice of the kinematics array
+KINEMATICS_FIELDS = {
+    "displacement": slice(0, 3),
+    "rotation": slice(3, 6),
+    "velocity": slice(6, 9),
+    "angular_velocity": slice(9, 12),
+}
+#: name -> column slice of the loads array
+LOADS_FIELDS = {"force": slice(0, 3), "moment": slice(3, 6)}
+
+
+@dataclass
+class InterfaceDescription:
+    """What the structure tells the fluid about the interface at start-up.
+
+    coordinates: (n, 3) undeformed node positions [m]
+    node_ids: (n,) integer ids of the beam nodes
+    tributary_lengths: (n,) length of beam carried by each node [m] (strip theory, added mass per node)
+    outer_diameters: (n,) outer diameter including coating [m]
+    elements: (e, 2) node-index pairs (rows into the arrays above) of the beam elements; lets the fluid
+        build a tube surface and interpolate along elements
+    mass_per_length: (n,) structural mass per length at the node incl. contents and coating [kg/m]
+        (informative: analytic checks, reports)
+    extra: free-form JSON-able metadata (e.g. cross-section outline parameters)
+    """
+
+    coordinates: np.ndarray
+    node_ids: np.ndarray
+    tributary_lengths: np.ndarray
+    outer_diameters: np.ndarray
+    elements: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), dtype=np.int64))
+    mass_per_length: np.ndarray | None = None
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def n_nodes(self) -> int:
+        return int(self.coordinates.shape[0])
+
+    @classmethod
+    def empty(cls) -> "InterfaceDescription":
+        return cls(np.zeros((0, 3)), np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros(0))
+
+    # -- transport -------------------------------------------------------------------------------------
+    def to_arrays(self) -> tuple[dict, dict[str, np.ndarray]]:
+        arrays = {
+            "coordinates": np.ascontiguousarray(self.coordinates, dtype=np.float64),
+            "node_ids": np.ascontiguousarray(self.node_ids, dtype=np.int64),
+            "tributary_lengths": np.ascontiguousarray(self.tributary_lengths, dtype=np.float64),
+            "outer_diameters": np.ascontiguousarray(self.outer_diameters, dtype=np.float64),
+            "elements": np.ascontiguousarray(self.elements, dtype=np.int64).reshape(-1, 2),
+        }
+        if self.mass_per_length is not None:
+            arrays["mass_per_length"] = np.ascontiguousarray(self.mass_per_length, dtype=np.float64)
+        return {"extra": self.extra}, arrays
+
+    @classmethod
+    def from_arrays(cls, header: dict, arrays: dict[str, np.ndarray]) -> "InterfaceDescription":
+        return cls(
+            coordinates=arrays["coordinates"].reshape(-1, 3),
+            node_ids=arrays["node_ids"],
+            tributary_lengths=arrays["tributary_lengths"],
+            outer_diameters=arrays["outer_diameters"],
+            elements=arrays["elements"].reshape(-1, 2),
+            mass_per_length=arrays.get("mass_per_length"),
+            extra=dict(header.get("extra", {})),
+        )
+
+
+class StepSolver(abc.ABC):
+    """Common life cycle of both roles."""
+
+    def begin_step(self, t: float, dt: float) -> None:
+        """Start the step t -> t + dt [s]; save the state every `solve` of this step starts from."""
+
+    @abc.abstractmethod
+    def commit(self) -> dict[str, np.ndarray]:
+        """Accept the last `solve` as the state at t + dt.
+
+        Returns the rows this solver contributes to `history.h5` for this step: a mapping from dataset path
+        (e.g. ``"probes/tip/displacement"``) to a small array (one row). Only the root rank's rows are kept.
+        """
+
+    def finalize(self, status: str) -> dict:
+        """End of run (`status` is "completed" or "failed"); returns JSON-able summary entries."""
+        return {}
+
+
+class StructureSolver(StepSolver):
+    """Receives loads, returns kinematics."""
+
+    @abc.abstractmethod
+    def interface(self) -> InterfaceDescription:
+        """The interface nodes (called once, before the first step)."""
+
+    @abc.abstractmethod
+    def initial_kinematics(self) -> np.ndarray:
+        """(n, 12) kinematics at t = 0 (e.g. the static state)."""
+
+    @abc.abstractmethod
+    def solve(self, loads: np.ndarray) -> np.ndarray:
+        """(n, 6) fluid loads at t + dt -> (n, 12) kinematics at t + dt, from the saved state."""
+
+
+class FluidSolver(StepSolver):
+    """Receives kinematics, returns loads. In a parallel fluid every rank holds the same object type;
+    `solve` gets the full kinematics on every rank and must return the full loads on rank 0 (other ranks
+    may return anything of the right shape)."""
+
+    @abc.abstractmethod
+    def initialize(self, interface: InterfaceDescription, kinematics: np.ndarray) -> None:
+        """Called once with the interface and the structure's initial (n, 12) kinematics."""
+
+    @abc.abstractmethod
+    def solve(self, kinematics: np.ndarray) -> np.ndarray:
+        """(n, 12) interface kinematics at t + dt -> (n, 6) loads at t + dt, from the saved state."""
+
+
+@dataclass
+class SolverContext:
+    """What a solver factory gets: ``build(context) -> StructureSolver | FluidSolver``.
+
+    case: the whole resolved, validated case (dict; defaults filled in)
+    case_dir: folder of the case file (relative paths such as STL files resolve against it)
+    results_dir: the run's results folder (solvers write their fields below results_dir/<role>/)
+    comm: the role's own MPI communicator (mpi4py), or None when used as a plain library
+    """
+
+    case: dict
+    case_dir: "object"
+    results_dir: "object"
+    comm: "object" = None
+
+    @property
+    def rank(self) -> int:
+        return 0 if self.comm is None else self.comm.Get_rank()
+
+    @property
+    def size(self) -> int:
+        return 1 if self.comm is None else self.comm.Get_size()
