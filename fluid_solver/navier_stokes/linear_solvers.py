@@ -1,0 +1,110 @@
+"""PETSc on the fluid communicator and Krylov solvers configured from the case file.
+
+`linear_solvers: {pressure: "-ksp_type cg -pc_type hypre ...", velocity: "..."}` is turned into PETSc
+options under a per-solver prefix (e.g. ``ns1_pressure_``), so every ``-ksp_*``/``-pc_*`` option works and
+two solver instances in one process do not see each other's options. The operator is set once; PETSc
+then reuses the preconditioner (AMG hierarchy) on every later solve until the matrix changes.
+"""
+from __future__ import annotations
+
+import itertools
+import logging
+import shlex
+
+log = logging.getLogger(__name__)
+
+DEFAULT_OPTIONS = {
+    # CG + algebraic multigrid; a warm start from the previous pressure cuts the iterations
+    "pressure": "-ksp_type cg -pc_type gamg -pc_gamg_agg_nsmooths 1 -mg_levels_ksp_type chebyshev "
+                "-mg_levels_pc_type jacobi -ksp_rtol 1e-10 -ksp_norm_type unpreconditioned",
+    # the Helmholtz operator I - (nu/a0) L is diagonally dominant: Jacobi-CG converges in a few iterations
+    "velocity": "-ksp_type cg -pc_type jacobi -ksp_rtol 1e-10",
+}
+
+_instances = itertools.count(1)
+
+
+def init_petsc(comm=None):
+    """petsc4py.init on the fluid communicator (must run before the first `from petsc4py import PETSc`)."""
+    import sys
+    import petsc4py
+    if "petsc4py.PETSc" not in sys.modules:
+        if comm is not None:
+            petsc4py.init(args=[], comm=comm)
+        else:
+            petsc4py.init(args=[])
+    from petsc4py import PETSc
+    return PETSc
+
+
+def parse_options(text: str) -> list[tuple[str, str]]:
+    """'-ksp_type cg -ksp_rtol 1e-8 -ksp_monitor' -> [('ksp_type','cg'), ('ksp_rtol','1e-8'), ('ksp_monitor','')]."""
+    tokens = shlex.split(text or "")
+    out, i = [], 0
+    while i < len(tokens):
+        key = tokens[i]
+        if not key.startswith("-") or len(key) < 2:
+            raise ValueError(f"PETSc option expected, got {key!r} in {text!r}")
+        val = ""
+        if i + 1 < len(tokens):
+            nxt = tokens[i + 1]
+            is_number = True
+            try:
+                float(nxt)
+            except ValueError:
+                is_number = False
+            if not nxt.startswith("-") or is_number:
+                val, i = nxt, i + 1
+        out.append((key.lstrip("-"), val))
+        i += 1
+    return out
+
+
+class KrylovSolver:
+    """A KSP with a prefix, options from the case, and per-solve statistics."""
+
+    def __init__(self, PETSc, comm, name: str, options: str | None, nullspace: bool = False):
+        self.PETSc = PETSc
+        self.name = name
+        self.prefix = f"ns{next(_instances)}_{name}_"
+        opts = PETSc.Options()
+        for key, val in parse_options(DEFAULT_OPTIONS.get(name, "")) + parse_options(options or ""):
+            opts.setValue(self.prefix + key, val)
+        self.ksp = PETSc.KSP().create(comm=comm)
+        self.ksp.setOptionsPrefix(self.prefix)
+        self.nullspace = PETSc.NullSpace().create(constant=True, comm=comm) if nullspace else None
+        self.matrix = None
+        self.iterations = 0
+        self.residual = 0.0
+        self.total_iterations = 0
+        self.solves = 0
+
+    def set_operator(self, mat) -> None:
+        if self.nullspace is not None:
+            mat.setNullSpace(self.nullspace)
+        self.matrix = mat
+        self.ksp.setOperators(mat)
+        self.ksp.setFromOptions()
+        self.ksp.setUp()
+
+    def solve(self, rhs, x, warm_start: bool = False) -> int:
+        if self.nullspace is not None:
+            self.nullspace.remove(rhs)
+        self.ksp.setInitialGuessNonzero(bool(warm_start))
+        self.ksp.solve(rhs, x)
+        reason = self.ksp.getConvergedReason()
+        self.iterations = self.ksp.getIterationNumber()
+        self.residual = self.ksp.getResidualNorm()
+        self.total_iterations += self.iterations
+        self.solves += 1
+        if reason < 0:
+            raise RuntimeError(f"fluid {self.name} solve diverged (PETSc reason {reason}, "
+                               f"{self.iterations} iterations, residual {self.residual:.3e}); "
+                               f"check linear_solvers.{self.name} and the time step")
+        log.debug("%s: %d iterations, residual %.3e", self.name, self.iterations, self.residual)
+        return self.iterations
+
+    def destroy(self) -> None:
+        self.ksp.destroy()
+        if self.nullspace is not None:
+            self.nullspace.destroy()

@@ -1,0 +1,425 @@
+"""Incompressible Navier-Stokes on a staggered grid: SBDF2 fractional-step projection (library API).
+
+    solver = NavierStokesSolver(config)          # config = the case's `fluid` section (SI units)
+    info = solver.step(dt)                       # advance by dt [s]; returns solver statistics
+
+Per step (Wang & Ruuth 2008 SBDF2 coefficients, variable step w = dt_n / dt_{n-1}; SBDF1 first):
+
+    a0 u* - nu L u* = -(a1 u^n + a2 u^{n-1}) + (1+w) N(u^n) - w N(u^{n-1}) - G p^n   (incremental)
+    [optional body forcing modifies u* here: the immersed-boundary hook]
+    -D G phi = -a0 D u*,   u^{n+1} = u* - G phi / a0,   p^{n+1} = p^n + phi  (or phi: Chorin)
+
+p is the kinematic pressure [m^2/s^2] inside; reported pressures are rho p [Pa]. N is the explicit
+advection (advection.py), L the implicit Laplacian, G and D the MAC gradient and divergence
+(operators.py). All are assembled once; the Helmholtz operators once per distinct a0.
+"""
+from __future__ import annotations
+
+import logging
+import time as _time
+import warnings
+
+import numpy as np
+import scipy.sparse as sp
+
+from .advection import SCHEMES, advection_term
+from .boundary import Boundaries, fill_ghosts
+from .grid import GHOSTS, Hierarchy, slab_bounds
+from .layout import Layout
+from .linear_solvers import KrylovSolver, init_petsc
+from .operators import dirichlet_faces, divergence_csr, gradient_csr, laplacian_csr, petsc_matrix
+
+log = logging.getLogger(__name__)
+
+
+class UnstableStepError(RuntimeError):
+    """The time step cannot be taken stably (non-finite velocity or CFL far above the limit)."""
+
+
+def _config_defaults(config: dict) -> dict:
+    c = dict(config)
+    c.setdefault("density", 1000.0)
+    c.setdefault("viscosity", 1.0e-3)
+    c.setdefault("domain", {"lower": [0.0, 0.0, 0.0], "upper": [1.0, 1.0, 1.0]})
+    c.setdefault("base_cells", [16, 16, 16])
+    c.setdefault("boundaries", {})
+    c.setdefault("refinement", {"levels": 0})
+    c.setdefault("advection", "barton")
+    c.setdefault("linear_solvers", {})
+    c.setdefault("probes", [])
+    c.setdefault("initial_condition", {"type": "rest"})
+    c.setdefault("projection", "incremental")
+    c.setdefault("time_scheme", "sbdf2")
+    c.setdefault("max_cfl", 1.0)
+    return c
+
+
+class NavierStokesSolver:
+    """The fluid core. `comm` is the fluid group's mpi4py communicator (None: serial / PETSc's world)."""
+
+    def __init__(self, config: dict, comm=None, body_forcing=None):
+        cfg = _config_defaults(config)
+        self.config = cfg
+        levels = int(cfg["refinement"].get("levels", 0))
+        if levels != 0:
+            raise NotImplementedError("refinement levels > 0 are not implemented yet (issue: mesh refinement); "
+                                      "use refinement: {levels: 0}")
+        if cfg["advection"] not in SCHEMES:
+            raise ValueError(f"advection: unknown scheme {cfg['advection']!r} (one of {SCHEMES})")
+        if cfg["projection"] not in ("incremental", "non_incremental"):
+            raise ValueError("projection must be 'incremental' or 'non_incremental'")
+        if cfg["time_scheme"] not in ("sbdf1", "sbdf2"):
+            raise ValueError("time_scheme must be 'sbdf1' or 'sbdf2'")
+        self.PETSc = PETSc = init_petsc(comm)
+        self.comm = PETSc.COMM_WORLD if comm is None else PETSc.Comm(comm)
+        self.mpi = self.comm.tompi4py()
+        self.rank, self.size = self.mpi.Get_rank(), self.mpi.Get_size()
+
+        self.rho = float(cfg["density"])                  # kg/m^3
+        self.nu = float(cfg["viscosity"]) / self.rho      # m^2/s
+        self.bounds = Boundaries(cfg["boundaries"])
+        self.grid = Hierarchy.uniform(cfg["domain"]["lower"], cfg["domain"]["upper"], cfg["base_cells"], self.size)
+        self.x0, self.dx = self.grid.x0, self.grid.base.dx
+        cells = self.grid.base.domain_cells
+        bounds_x = slab_bounds(cells[0], self.size)
+        self.layout = lay = Layout(cells, self.bounds.periodic, (bounds_x[self.rank], bounds_x[self.rank + 1]),
+                                   self.size, self.rank)
+        self.patch = self.grid.base.patches[self.rank]
+        self.scheme = cfg["advection"]
+        self.body_forcing = body_forcing
+        self._touches = [[lay.first, lay.last], [True, True], [True, True]]
+
+        # --- operators (assembled once) ---------------------------------------------------------------
+        nc_own, nc_all = lay.n_owned_cells(), lay.n_cells
+        self.G, self.D, self.L, self.L_bc, self.dir_mask, self.dir_val = [], [], [], [], [], []
+        for d in range(3):
+            nf_own, nf_all = lay.n_owned_faces(d), lay.n_faces(d)
+            self.G.append(petsc_matrix(PETSc, self.comm, gradient_csr(lay, self.bounds, d, self.dx),
+                                       (nf_own, nf_all), (nc_own, nc_all)))
+            self.D.append(petsc_matrix(PETSc, self.comm, divergence_csr(lay, self.bounds, d, self.dx),
+                                       (nc_own, nc_all), (nf_own, nf_all)))
+            Lcsr, bvec = laplacian_csr(lay, self.bounds, d, self.dx)
+            self.L.append(Lcsr)
+            self.L_bc.append(bvec)
+            m, v = dirichlet_faces(lay, self.bounds, d)
+            self.dir_mask.append(m)
+            self.dir_val.append(v)
+        # Poisson operator -sum_d D_d G_d, formed by PETSc so it is exactly the projection's operator
+        A = None
+        for d in range(3):
+            DG = self.D[d].matMult(self.G[d])
+            A = DG if A is None else (A.axpy(1.0, DG) or A)
+        A.scale(-1.0)
+        self.poisson = A
+        opts = cfg["linear_solvers"]
+        self.pressure_ksp = KrylovSolver(PETSc, self.comm, "pressure", opts.get("pressure"),
+                                         nullspace=self.bounds.pressure_has_null_space)
+        self.pressure_ksp.set_operator(A)
+        self._helmholtz = {}                 # a0 -> list of 3 KrylovSolver
+
+        # --- state ----------------------------------------------------------------------------------
+        self.u = [self.G[d].createVecLeft() for d in range(3)]     # m/s on the faces of component d
+        self.p = self.G[0].createVecRight()                         # kinematic pressure, m^2/s^2
+        self.phi = self.p.duplicate()
+        self._rhs_p = self.p.duplicate()
+        self._div = self.p.duplicate()
+        self._ustar = [v.duplicate() for v in self.u]
+        self._rhs_u = [v.duplicate() for v in self.u]
+        self._tmp_f = [v.duplicate() for v in self.u]
+        self.u_prev = None        # numpy, owned faces, u^{n-1}
+        self.N_prev = None        # numpy, owned faces, N(u^{n-1})
+        self.dt_prev = None
+        self.t = 0.0
+        self.steps = 0
+        self.last_info: dict = {}
+        self.timers = {"advection": 0.0, "diffusion": 0.0, "pressure": 0.0, "total": 0.0}
+        self._build_scatters()
+        self._set_initial_condition(cfg["initial_condition"])
+        from .probes import Probes
+        self.probes = Probes(self, cfg["probes"])
+
+    # -- ghost exchange --------------------------------------------------------------------------------
+    def _build_scatters(self):
+        PETSc, lay, g = self.PETSc, self.layout, GHOSTS
+        self._scatter, self._local, self._padded_shape = [], [], []
+        for d in range(3):
+            src = lay.padded_source(d, g).astype(PETSc.IntType)
+            shape = tuple(lay.patch_cells[a] + (1 if a == d else 0) + 2 * g for a in range(3))
+            local = PETSc.Vec().createSeq(src.size, comm=PETSc.COMM_SELF)
+            is_from = PETSc.IS().createGeneral(src, comm=PETSc.COMM_SELF)
+            self._scatter.append(PETSc.Scatter().create(self.u[d], is_from, local, None))
+            self._local.append(local)
+            self._padded_shape.append(shape)
+
+    def padded_velocity(self, vecs=None) -> list[np.ndarray]:
+        """The three components [m/s] on this rank's patch with GHOSTS ghost layers, boundary rules applied."""
+        vecs = self.u if vecs is None else vecs
+        out = []
+        for d in range(3):
+            self._scatter[d].scatter(vecs[d], self._local[d], addv=False, mode=self.PETSc.ScatterMode.FORWARD)
+            arr = self._local[d].getArray(readonly=True).reshape(self._padded_shape[d]).copy()
+            fill_ghosts(arr, d, self.bounds, self._touches, GHOSTS)
+            out.append(arr)
+        return out
+
+    def owned_slice(self, d: int) -> tuple:
+        """Slice of a patch-interior face array of component d that this rank owns."""
+        shape = self.layout.owned_face_box(d)[1]
+        return tuple(slice(0, n) for n in shape)
+
+    # -- coordinates and initial conditions ------------------------------------------------------------
+    def face_coordinates(self, d: int):
+        """Broadcastable coordinate arrays [m] of the owned faces of component d."""
+        lo, shape = self.layout.owned_face_box(d)
+        out = []
+        for a in range(3):
+            i = np.arange(lo[a], lo[a] + shape[a], dtype=float)
+            x = self.x0[a] + (i if a == d else i + 0.5) * self.dx[a]
+            s = [1, 1, 1]
+            s[a] = -1
+            out.append(x.reshape(s))
+        return out
+
+    def cell_coordinates(self):
+        lo, shape = self.layout.owned_cell_box()
+        out = []
+        for a in range(3):
+            x = self.x0[a] + (np.arange(lo[a], lo[a] + shape[a]) + 0.5) * self.dx[a]
+            s = [1, 1, 1]
+            s[a] = -1
+            out.append(x.reshape(s))
+        return out
+
+    def taylor_green(self, t: float, U: float, k: float):
+        """Exact Taylor-Green velocity (owned faces, flat) and kinematic pressure (owned cells, flat) at t."""
+        decay = np.exp(-2.0 * self.nu * k * k * t)
+        x, y, _ = self.face_coordinates(0)
+        x = x - self.x0[0]; y = y - self.x0[1]
+        u = -U * np.cos(k * x) * np.sin(k * y) * decay
+        x, y, _ = self.face_coordinates(1)
+        x = x - self.x0[0]; y = y - self.x0[1]
+        v = U * np.sin(k * x) * np.cos(k * y) * decay
+        shapes = [self.layout.owned_face_box(d)[1] for d in range(3)]
+        x, y, _ = self.cell_coordinates()
+        x = x - self.x0[0]; y = y - self.x0[1]
+        p = -0.25 * U * U * (np.cos(2 * k * x) + np.cos(2 * k * y)) * decay ** 2
+        p = np.broadcast_to(p, self.layout.owned_cell_box()[1])
+        return ([np.broadcast_to(u, shapes[0]).ravel(), np.broadcast_to(v, shapes[1]).ravel(),
+                 np.zeros(int(np.prod(shapes[2])))], p.ravel())
+
+    def _set_initial_condition(self, ic: dict):
+        kind = ic.get("type", "rest")
+        if kind == "rest":
+            vel = [np.zeros(self.layout.n_owned_faces(d)) for d in range(3)]
+            p = np.zeros(self.layout.n_owned_cells())
+        elif kind == "uniform":
+            U = np.asarray(ic.get("velocity", [0.0, 0.0, 0.0]), dtype=float)
+            vel = [np.full(self.layout.n_owned_faces(d), U[d]) for d in range(3)]
+            p = np.zeros(self.layout.n_owned_cells())
+        elif kind == "taylor_green":
+            U = float(ic.get("amplitude", 1.0))
+            k = float(ic.get("wavenumber", 2.0 * np.pi / (self.grid.x1[0] - self.x0[0])))
+            self.tg = (U, k)
+            vel, p = self.taylor_green(0.0, U, k)
+        else:
+            raise ValueError(f"initial_condition.type {kind!r}: one of rest, uniform, taylor_green")
+        for d in range(3):
+            arr = vel[d].copy()
+            arr[self.dir_mask[d]] = self.dir_val[d][self.dir_mask[d]]
+            self.u[d].setArray(arr)
+        self.p.setArray(p)
+        if self.config["projection"] == "non_incremental" or kind != "taylor_green":
+            self.p.set(0.0)
+
+    # -- diagnostics -------------------------------------------------------------------------------------
+    def divergence(self, vecs=None) -> np.ndarray:
+        """Discrete divergence [1/s] on the owned cells."""
+        vecs = self.u if vecs is None else vecs
+        self._div.set(0.0)
+        for d in range(3):
+            self.D[d].multAdd(vecs[d], self._div, self._div)
+        return self._div.getArray(readonly=True).copy()
+
+    def max_divergence(self) -> float:
+        local = np.max(np.abs(self.divergence()), initial=0.0)
+        return float(self.mpi.allreduce(local, op=_mpi_max()))
+
+    def kinetic_energy(self) -> float:
+        """0.5 rho sum(u^2) dV [J] over the whole domain."""
+        dv = float(np.prod(self.dx))
+        s = sum(self.u[d].dot(self.u[d]) for d in range(3))
+        return 0.5 * self.rho * s * dv
+
+    def stability_limits(self) -> dict:
+        """Advective CFL limit dt [s] (max over cells of sum |u_d| / dx_d) and explicit-diffusion limit dt [s]
+        (informative: the viscous term is implicit)."""
+        inv = 0.0
+        for d in range(3):
+            inv += self.u[d].norm(self.PETSc.NormType.INFINITY) / self.dx[d]
+        dt_cfl = np.inf if inv == 0.0 else 1.0 / inv
+        dt_diff = np.inf if self.nu == 0 else 1.0 / (2.0 * self.nu * float(np.sum(1.0 / self.dx ** 2)))
+        return {"dt_cfl": dt_cfl, "dt_diffusion": dt_diff}
+
+    # -- Helmholtz solvers -------------------------------------------------------------------------------
+    def _helmholtz_solvers(self, a0: float):
+        key = float(np.float64(a0))
+        if key not in self._helmholtz:
+            if len(self._helmholtz) >= 3:          # variable steps: keep a few, drop the oldest
+                old = next(iter(self._helmholtz))
+                for k in self._helmholtz.pop(old):
+                    k.destroy()
+            solvers = []
+            c = self.nu / a0
+            for d in range(3):
+                nf_own, nf_all = self.layout.n_owned_faces(d), self.layout.n_faces(d)
+                start = self.u[d].getOwnershipRange()[0]
+                eye = sp.csr_matrix((np.ones(nf_own), (np.arange(nf_own), start + np.arange(nf_own))),
+                                    shape=(nf_own, nf_all))
+                H = petsc_matrix(self.PETSc, self.comm, eye - c * self.L[d], (nf_own, nf_all), (nf_own, nf_all))
+                ks = KrylovSolver(self.PETSc, self.comm, "velocity",
+                                  self.config["linear_solvers"].get("velocity"))
+                ks.set_operator(H)
+                solvers.append(ks)
+            self._helmholtz[key] = solvers
+        return self._helmholtz[key]
+
+    # -- the time step -----------------------------------------------------------------------------------
+    def step(self, dt: float) -> dict:
+        """Advance u, p from t to t + dt [s]; returns iteration counts, residuals, CFL and divergence."""
+        t_start = _time.perf_counter()
+        dt = float(dt)
+        limits = self.stability_limits()
+        cfl = dt / limits["dt_cfl"]
+        if cfl > self.config["max_cfl"]:
+            msg = (f"fluid step {self.steps + 1}: CFL {cfl:.3g} exceeds max_cfl {self.config['max_cfl']} "
+                   f"(dt {dt:.3g} s, advective limit {limits['dt_cfl']:.3g} s)")
+            if cfl > 4.0 * self.config["max_cfl"]:
+                raise UnstableStepError(msg + "; reduce time.dt")
+            warnings.warn(msg, RuntimeWarning)
+        first = self.N_prev is None or self.config["time_scheme"] == "sbdf1"
+        if first:
+            a0, a1, a2, b0, b1 = 1.0 / dt, -1.0 / dt, 0.0, 1.0, 0.0
+        else:
+            w = dt / self.dt_prev
+            a0 = (1.0 + 2.0 * w) / ((1.0 + w) * dt)
+            a1 = -(1.0 + w) / dt
+            a2 = w * w / ((1.0 + w) * dt)
+            b0, b1 = 1.0 + w, -w
+        incremental = self.config["projection"] == "incremental"
+
+        # explicit advection of u^n
+        t0 = _time.perf_counter()
+        padded = self.padded_velocity()
+        nc = self.layout.patch_cells
+        N_now = [advection_term(padded, d, nc, self.dx, GHOSTS, self.scheme)[self.owned_slice(d)].ravel()
+                 for d in range(3)]
+        t1 = _time.perf_counter()
+        self.timers["advection"] += t1 - t0
+
+        # implicit viscous predictor
+        helm = self._helmholtz_solvers(a0)
+        u_now = [self.u[d].getArray(readonly=True).copy() for d in range(3)]
+        its_u = []
+        for d in range(3):
+            rhs = -a1 * u_now[d] + b0 * N_now[d]
+            if not first:
+                rhs += -a2 * self.u_prev[d] + b1 * self.N_prev[d]
+            if incremental:
+                self.G[d].mult(self.p, self._tmp_f[d])
+                rhs -= self._tmp_f[d].getArray(readonly=True)
+            rhs = rhs / a0 + (self.nu / a0) * self.L_bc[d]
+            rhs[self.dir_mask[d]] = self.dir_val[d][self.dir_mask[d]]
+            self._rhs_u[d].setArray(rhs)
+            self._ustar[d].setArray(u_now[d])           # warm start from u^n
+            its_u.append(helm[d].solve(self._rhs_u[d], self._ustar[d], warm_start=True))
+        t2 = _time.perf_counter()
+        self.timers["diffusion"] += t2 - t1
+
+        if self.body_forcing is not None:       # immersed-boundary hook: may modify u* in place
+            self.body_forcing(self, self._ustar, dt, a0)
+
+        # projection
+        self._rhs_p.set(0.0)
+        for d in range(3):
+            self.D[d].multAdd(self._ustar[d], self._rhs_p, self._rhs_p)
+        self._rhs_p.scale(-a0)
+        if not incremental:
+            self.phi.copy(self.p)   # warm start from the previous pressure
+        its_p = self.pressure_ksp.solve(self._rhs_p, self.phi, warm_start=not incremental)
+        for d in range(3):
+            self.G[d].mult(self.phi, self._tmp_f[d])
+            self._ustar[d].axpy(-1.0 / a0, self._tmp_f[d])
+            self._ustar[d].copy(self.u[d])
+        if incremental:
+            self.p.axpy(1.0, self.phi)
+        else:
+            self.phi.copy(self.p)
+        t3 = _time.perf_counter()
+        self.timers["pressure"] += t3 - t2
+
+        self.u_prev, self.N_prev, self.dt_prev = u_now, N_now, dt
+        self.t += dt
+        self.steps += 1
+        umax = max(self.u[d].norm(self.PETSc.NormType.INFINITY) for d in range(3))
+        if not np.isfinite(umax):
+            raise UnstableStepError(f"fluid step {self.steps}: non-finite velocity (dt {dt:.3g} s, CFL was {cfl:.3g})")
+        self.last_info = {
+            "pressure_iterations": its_p, "pressure_residual": self.pressure_ksp.residual,
+            "velocity_iterations": its_u, "velocity_residuals": [h.residual for h in helm],
+            "cfl": cfl, "dt_cfl": limits["dt_cfl"], "dt_diffusion": limits["dt_diffusion"],
+        }
+        log.info("fluid step %d t=%.6g: CFL %.3g, pressure its %d (res %.2e), velocity its %s",
+                 self.steps, self.t, cfl, its_p, self.pressure_ksp.residual, its_u)
+        self.timers["total"] += _time.perf_counter() - t_start
+        return self.last_info
+
+    # -- state save / restore (coupling iterations) ---------------------------------------------------
+    def get_state(self) -> dict:
+        return {
+            "u": [v.getArray(readonly=True).copy() for v in self.u],
+            "p": self.p.getArray(readonly=True).copy(),
+            "u_prev": None if self.u_prev is None else [a.copy() for a in self.u_prev],
+            "N_prev": None if self.N_prev is None else [a.copy() for a in self.N_prev],
+            "dt_prev": self.dt_prev, "t": self.t, "steps": self.steps,
+        }
+
+    def set_state(self, s: dict) -> None:
+        for d in range(3):
+            self.u[d].setArray(s["u"][d])
+        self.p.setArray(s["p"])
+        self.u_prev = None if s["u_prev"] is None else [a.copy() for a in s["u_prev"]]
+        self.N_prev = None if s["N_prev"] is None else [a.copy() for a in s["N_prev"]]
+        self.dt_prev, self.t, self.steps = s["dt_prev"], s["t"], s["steps"]
+
+    # -- gathered fields (root rank) -----------------------------------------------------------------------
+    def gather_fields(self):
+        """Full face arrays of u, v, w [m/s] (shapes (nx+1, ny, nz) ...) and pressure [Pa] on rank 0
+        (None elsewhere)."""
+        out = []
+        for d, vec in enumerate(list(self.u) + [self.p]):
+            sc, seq = self.PETSc.Scatter.toZero(vec)
+            sc.scatter(vec, seq, addv=False, mode=self.PETSc.ScatterMode.FORWARD)
+            arr = seq.getArray(readonly=True).copy() if self.rank == 0 else None
+            sc.destroy(); seq.destroy()
+            out.append(arr)
+        if self.rank != 0:
+            return None
+        cells = self.layout.cells
+        faces = []
+        for d in range(3):
+            a = out[d].reshape(self.layout.faces(d))
+            if self.bounds.periodic[d]:            # store the duplicate last face as the convention says
+                a = np.concatenate([a, np.take(a, [0], axis=d)], axis=d)
+            faces.append(a)
+        return faces, self.rho * out[3].reshape(cells)
+
+    def destroy(self) -> None:
+        self.pressure_ksp.destroy()
+        for solvers in self._helmholtz.values():
+            for k in solvers:
+                k.destroy()
+
+
+def _mpi_max():
+    from mpi4py import MPI
+    return MPI.MAX
