@@ -1,0 +1,124 @@
+"""`fsi modes`: eigen-analysis of the structure in vacuum.
+
+Writes into the output folder: `modes.json` (DESIGN §5: `frequencies_hz` ascending, `modes` list of
+{`frequency_hz`, `dominant_direction`}, plus translational shares), `modes.vtu` (ParaView: point data
+`mode_<k>` displacement and `mode_<k>_rotation` per mode, mass normalised), `modes.png` (the first six mode
+shapes over the undeformed structure, the seed paper's Figure 5), and prints a table.
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from structure_solver.timoshenko.eigen import Modes, dominant_direction, natural_modes, translational_shares
+
+
+def compute_modes(beam, count: int) -> Modes:
+    return natural_modes(beam.K, beam.M, count)
+
+
+def modes_summary(beam, modes: Modes) -> dict:
+    """The modes.json content."""
+    shares = translational_shares(modes, beam.M)
+    directions = dominant_direction(shares)
+    f = modes.frequencies_hz
+    return {
+        "frequencies_hz": [float(x) for x in f],
+        "modes": [{"frequency_hz": float(f[i]), "dominant_direction": directions[i],
+                   "translational_share": {"x": float(shares[i, 0]), "y": float(shares[i, 1]),
+                                           "z": float(shares[i, 2])}}
+                  for i in range(f.size)],
+        "nodes": int(beam.n_nodes),
+        "elements": int(beam.elements.shape[0]),
+        "note": "structure in vacuum: mass of steel, coating and contents; no added mass",
+    }
+
+
+def write_modes_json(path, summary: dict) -> None:
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    Path(path).write_text(json.dumps(summary, indent=2) + "\n")
+
+
+def write_vtu(path, nodes, elements, point_data: dict) -> None:
+    """Line mesh with point data (ParaView), via meshio."""
+    import meshio
+
+    meshio.write(str(path), meshio.Mesh(points=np.asarray(nodes, float),
+                                        cells=[("line", np.asarray(elements, np.int64))],
+                                        point_data=point_data), file_format="vtu")
+
+
+def mode_point_data(beam, modes: Modes) -> dict:
+    data = {}
+    for k in range(modes.shapes.shape[1]):
+        shape = modes.shapes[:, k].reshape(-1, 6)
+        data[f"mode_{k + 1}"] = shape[:, :3].copy()
+        data[f"mode_{k + 1}_rotation"] = shape[:, 3:].copy()
+    return data
+
+
+def plot_modes(path, beam, modes: Modes, summary: dict, count: int = 6) -> None:
+    """First `count` mode shapes (3D views) over the undeformed centre line."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    count = min(count, modes.shapes.shape[1])
+    cols = 3
+    rows = max(1, -(-count // cols))
+    fig = plt.figure(figsize=(4.2 * cols, 3.6 * rows))
+    x = beam.nodes
+    size = float(np.ptp(x, axis=0).max()) or 1.0
+    for k in range(count):
+        shape = modes.shapes[:, k].reshape(-1, 6)[:, :3]
+        scale = 0.15 * size / max(float(np.abs(shape).max()), 1e-300)
+        y = x + scale * shape
+        ax = fig.add_subplot(rows, cols, k + 1, projection="3d")
+        ax.plot(x[:, 0], x[:, 2], x[:, 1], color="0.6", lw=1.0, ls="--")
+        ax.plot(y[:, 0], y[:, 2], y[:, 1], color="C0", lw=1.8)
+        ax.set_title(f"mode {k + 1}: {summary['frequencies_hz'][k]:.3f} Hz "
+                     f"({summary['modes'][k]['dominant_direction']})", fontsize=9)
+        ax.set_xlabel("X [m]")
+        ax.set_ylabel("Z [m]")
+        ax.set_zlabel("Y [m]")
+        ax.view_init(elev=22, azim=-60)
+        lo, hi = x.min(axis=0) - 0.2 * size, x.max(axis=0) + 0.2 * size
+        ax.set_xlim(lo[0], hi[0])
+        ax.set_ylim(lo[2], hi[2])
+        ax.set_zlim(lo[1], hi[1])
+        ax.set_box_aspect((hi[0] - lo[0], hi[2] - lo[2], hi[1] - lo[1]))
+    fig.suptitle("natural modes in vacuum (undeformed: dashed)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def format_table(summary: dict) -> str:
+    lines = ["mode  frequency [Hz]  direction  share x  share y  share z"]
+    for i, m in enumerate(summary["modes"]):
+        s = m["translational_share"]
+        lines.append(f"{i + 1:4d}  {m['frequency_hz']:14.4f}  {m['dominant_direction']:>9s}  "
+                     f"{s['x']:7.3f}  {s['y']:7.3f}  {s['z']:7.3f}")
+    return "\n".join(lines)
+
+
+def run_modes(context, output_dir) -> dict:
+    """Eigen-analysis of the case's structure; writes modes.json, modes.vtu, modes.png into `output_dir`,
+    prints the table and returns the modes.json content. `context` is a `coupler.solver_api.SolverContext`
+    (or anything with a `.case` dict)."""
+    from structure_solver.timoshenko.model import Beam, resolve_structure
+
+    beam = Beam.from_case(context.case)
+    count = int(resolve_structure(context.case).get("modes", 12)) or 12
+    modes = compute_modes(beam, count)
+    summary = modes_summary(beam, modes)
+    out = Path(output_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    write_modes_json(out / "modes.json", summary)
+    write_vtu(out / "modes.vtu", beam.nodes, beam.elements, mode_point_data(beam, modes))
+    plot_modes(out / "modes.png", beam, modes, summary)
+    print(format_table(summary))
+    return summary

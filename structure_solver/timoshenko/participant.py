@@ -1,0 +1,111 @@
+"""The `timoshenko` structure as a coupled-run participant: `build(context) -> StructureSolver`.
+
+Per step: f(t1) = W (static loads) + external loads (t0, t1] + fluid loads (n, 6) scattered to the node DOFs;
+`solve` advances the saved state with the chosen integrator (a pure function of saved state and loads);
+`commit` makes the last solve the state. Kinematics are total (static state included): displacement,
+rotation, velocity, angular velocity of every node, global axes.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from coupler.solver_api import InterfaceDescription, SolverContext, StructureSolver
+from structure_solver.timoshenko.integrators import make_integrator
+from structure_solver.timoshenko.loads import ExternalLoad, LoadSet
+from structure_solver.timoshenko.model import Beam, resolve_structure
+
+
+class TimoshenkoStructure(StructureSolver):
+    def __init__(self, context: SolverContext):
+        self.context = context
+        self.config = resolve_structure(context.case)
+        self.beam = Beam.from_case(context.case)
+        options = self.config.get(self.config["integrator"], {}) if self.config["integrator"] != "newmark" else {}
+        self.integrator = make_integrator(self.beam, self.config["integrator"], options)
+        self.load_set = LoadSet([ExternalLoad(p.spec, p.node) for p in self.beam.loads], self.beam.ndof)
+        u0 = self.beam.static_displacement
+        self.state = self.integrator.initial_state(u0, np.zeros_like(u0), self.beam.W)
+        self._saved = None
+        self._trial = None
+        self._step_loads = None
+        self._steps = 0
+        output = context.case.get("output", {}) or {}
+        self.fields_interval = int(output.get("fields_interval", 0) or 0)
+        self.results_dir = Path(context.results_dir) if context.results_dir is not None else None
+        if self.config.get("modes", 0) > 0 and context.rank == 0 and self.results_dir is not None:
+            self._write_modes()
+
+    # -- start-up ---------------------------------------------------------------------------------------
+    def _write_modes(self) -> None:
+        from structure_solver.timoshenko.modes import compute_modes, modes_summary, write_modes_json
+
+        modes = compute_modes(self.beam, int(self.config["modes"]))
+        write_modes_json(self.results_dir / "modes.json", modes_summary(self.beam, modes))
+
+    def interface(self) -> InterfaceDescription:
+        b, s = self.beam, self.beam.section
+        return InterfaceDescription(
+            coordinates=b.nodes.copy(), node_ids=np.arange(b.n_nodes, dtype=np.int64),
+            tributary_lengths=b.tributary_lengths, outer_diameters=np.full(b.n_nodes, s.coated_diameter),
+            elements=b.elements.copy(), mass_per_length=b.node_mass_per_length(),
+            extra={"section": "circle", "steel_outer_diameter": s.outer_diameter,
+                   "inner_diameter": s.inner_diameter, "coating_thickness": s.coating_thickness})
+
+    def kinematics(self, state) -> np.ndarray:
+        """(n, 12) displacement, rotation, velocity, angular velocity of a state."""
+        return np.hstack([state.u.reshape(-1, 6), state.v.reshape(-1, 6)])
+
+    def initial_kinematics(self) -> np.ndarray:
+        return self.kinematics(self.state)
+
+    # -- one step -------------------------------------------------------------------------------------------
+    def begin_step(self, t: float, dt: float) -> None:
+        self._saved = self.state
+        self._t0, self._dt = float(t), float(dt)
+        self._step_loads = self.load_set.evaluate(self._t0, self._t0 + self._dt)
+        self._trial = None
+
+    def solve(self, loads: np.ndarray) -> np.ndarray:
+        if self._saved is None:
+            raise RuntimeError("solve() before begin_step()")
+        loads = np.asarray(loads, dtype=float).reshape(self.beam.n_nodes, 6)
+        if not np.all(np.isfinite(loads)):
+            raise FloatingPointError("structure: the fluid loads contain NaN or infinity")
+        f1 = self.beam.W + self._step_loads[0] + loads.ravel()
+        trial = self.integrator.step(self._saved, self._dt, f1)
+        if not np.all(np.isfinite(trial.u)):
+            raise FloatingPointError(f"structure: displacement became NaN/infinite at t = {trial.t:g} s")
+        self._trial = trial
+        return self.kinematics(trial)
+
+    def commit(self) -> dict[str, np.ndarray]:
+        if self._trial is None:
+            raise RuntimeError("commit() without a solve() in this step")
+        self.state, self._saved, self._steps = self._trial, None, self._steps + 1
+        u = self.state.u.reshape(-1, 6)
+        rows = {f"probes/{name}/displacement": u[node, :3].copy() for name, node in self.beam.probes.items()}
+        rows.update({f"loads/{name}": f.copy() for name, f in self._step_loads[1].items()})
+        rows["structure/energy"] = np.array(self.beam.energy(self.state.u, self.state.v))
+        if (self.fields_interval > 0 and self._steps % self.fields_interval == 0 and self.context.rank == 0
+                and self.results_dir is not None):
+            self._write_fields()
+        return rows
+
+    def _write_fields(self) -> None:
+        from structure_solver.timoshenko.modes import write_vtu
+
+        folder = self.results_dir / "structure"
+        folder.mkdir(parents=True, exist_ok=True)
+        u, v = self.state.u.reshape(-1, 6), self.state.v.reshape(-1, 6)
+        write_vtu(folder / f"beam_{self._steps:06d}.vtu", self.beam.nodes, self.beam.elements,
+                  {"displacement": u[:, :3].copy(), "rotation": u[:, 3:].copy(), "velocity": v[:, :3].copy()})
+
+    def finalize(self, status: str) -> dict:
+        return {"structure": {"nodes": int(self.beam.n_nodes), "elements": int(self.beam.elements.shape[0]),
+                              "integrator": self.config["integrator"], "steps": self._steps}}
+
+
+def build(context: SolverContext) -> TimoshenkoStructure:
+    return TimoshenkoStructure(context)
