@@ -1,0 +1,19 @@
+"""Immersed-boundary library: Lagrangian surfaces of beams, regularised-delta interpolation/spreading as
+sparse matrices on a staggered grid, multi-direct forcing, and loads mapped back to the beam nodes.
+See docs/immersed_boundary.md."""
+from .body import ImmersedBody
+from .forcing import ForcingResult, multi_direct_forcing
+from .grid import StaggeredBox
+from .kernels import KERNELS, Kernel, get_kernel, peskin4, roma3
+from .kinematics import rotate, surface_motion
+from .loads import immersed_boundary_loads, internal_fluid_inertia, point_forces_to_nodes
+from .operators import BoxOperators, interpolation_operator
+from .stl import read_stl, surface_from_stl, write_stl
+from .surface import Surface, generate_surface
+
+__all__ = [
+    "ImmersedBody", "ForcingResult", "multi_direct_forcing", "StaggeredBox", "KERNELS", "Kernel", "get_kernel",
+    "peskin4", "roma3", "rotate", "surface_motion", "immersed_boundary_loads", "internal_fluid_inertia",
+    "point_forces_to_nodes", "BoxOperators", "interpolation_operator", "read_stl", "surface_from_stl",
+    "write_stl", "Surface", "generate_surface",
+]

@@ -1,0 +1,76 @@
+"""An immersed beam in a fluid box: surface + kinematics + operators + forcing + loads in one object.
+
+This is what the Navier-Stokes solver holds. Per coupling iteration:
+
+    body.move(kinematics_new)                      # points follow the beam; operators rebuilt if they moved
+    result = body.force((u, v, w), dt)             # in the projection's body-forcing callback, on u*
+    loads = body.loads(density, kinematics_old, kinematics_new, dt)   # (n, 6) for the coupler
+
+`result.force_density` (m/s^2) is the accumulated Eulerian forcing for the projection step.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .forcing import ForcingResult, multi_direct_forcing
+from .grid import StaggeredBox
+from .kernels import get_kernel
+from .kinematics import surface_motion
+from .loads import immersed_boundary_loads, internal_fluid_inertia
+from .operators import BoxOperators
+
+
+class ImmersedBody:
+    """surface: `Surface`; interface: InterfaceDescription; box: the `StaggeredBox` of this rank;
+    kernel: "roma3" | "peskin4"; forcing_iterations: N_f; comm: the fluid communicator (None = serial)."""
+
+    def __init__(self, interface, surface, box: StaggeredBox, kernel="roma3", forcing_iterations: int = 3,
+                 comm=None):
+        self.interface = interface
+        self.surface = surface
+        self.box = box
+        self.kernel = get_kernel(kernel)
+        self.forcing_iterations = int(forcing_iterations)
+        self.comm = comm
+        self.positions = None
+        self.velocities = None
+        self.operators: BoxOperators | None = None
+        self.operator_builds = 0
+        self.last_result: ForcingResult | None = None
+
+    def _inside_domain(self, positions: np.ndarray) -> np.ndarray:
+        """(m,) 1.0 for points inside the domain along non-periodic axes, else 0.0 (they cannot be forced)."""
+        lower = self.box.x0
+        upper = self.box.x0 + self.box.domain_cells * self.box.dx
+        inside = np.ones(positions.shape[0], dtype=bool)
+        for a in range(3):
+            if not self.box.periodic[a]:
+                inside &= (positions[:, a] >= lower[a]) & (positions[:, a] <= upper[a])
+        return inside.astype(np.float64)
+
+    def move(self, kinematics: np.ndarray) -> None:
+        """Place the points for node kinematics (n, 12); rebuild J and S only if a point moved."""
+        positions, velocities = surface_motion(self.surface, self.interface, kinematics)
+        self.velocities = velocities
+        if self.operators is None or not np.array_equal(positions, self.positions):
+            self.positions = positions
+            self.operators = BoxOperators.build(self.box, positions, self.surface.area, self.kernel)
+            self.inside = self._inside_domain(positions)
+            self.operator_builds += 1
+
+    def force(self, velocities, dt: float) -> ForcingResult:
+        """Multi-direct forcing of the face velocities (u, v, w) of the box towards the point velocities."""
+        if self.operators is None:
+            raise RuntimeError("ImmersedBody.move(kinematics) must be called before force()")
+        self.last_result = multi_direct_forcing(velocities, dt, self.operators, self.velocities,
+                                                self.forcing_iterations, comm=self.comm, weights=self.inside)
+        return self.last_result
+
+    def loads(self, density: float, kinematics_old: np.ndarray, kinematics_new: np.ndarray, dt: float) -> np.ndarray:
+        """(n, 6) force [N] and moment [N m] of the fluid on the beam nodes for the last forcing:
+        -rho sum F_L dV_L mapped to the nodes, plus the internal-fluid inertia correction."""
+        if self.last_result is None:
+            raise RuntimeError("no forcing has been applied yet")
+        ib = immersed_boundary_loads(self.last_result.lagrangian_force, self.operators.lagrangian_volume,
+                                     density, self.positions, self.surface, self.interface, kinematics_new)
+        return ib + internal_fluid_inertia(self.interface, kinematics_old, kinematics_new, dt, density)

@@ -1,0 +1,172 @@
+"""Interpolation and spreading between Lagrangian points and staggered face velocities, as sparse matrices.
+
+For a velocity component d on a box (see `grid.StaggeredBox`):
+
+* interpolation J_d (n_points x n_faces, CSR): U_L = sum_f u_f delta_h(x_f - X_L) dV, i.e. the row of point
+  L holds the tensor-product kernel weights phi(rx) phi(ry) phi(rz); a row sums to 1 when the whole support
+  lies inside the domain (fewer near a non-periodic boundary, where the kernel leaves the domain);
+* spreading S_d = J_d^T diag(dV_L) / dV (n_faces x n_points, CSR): f_f = sum_L F_L delta_h(x_f - X_L) dV_L
+  with dV_L = dA_L h, so that sum_f f_f dV = sum_L F_L dV_L exactly (same condition as above).
+
+The matrices are assembled for all points x stencil entries at once (no loop over points): per axis the
+kernel gives (m, width) indices and weights, their outer product gives the (m, width^3) entries of each row,
+which are written straight into CSR arrays (every row has the same number of slots, so indptr is known
+before the zeros are dropped). Periodic axes wrap indices modulo the level's cell count. Only points whose
+support can touch the box are assembled; the others get empty rows, so that in a rank-decomposed grid each
+rank's J_d u_d is a partial sum that an MPI Allreduce completes (see grid.py for face ownership).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+from .grid import StaggeredBox
+from .kernels import Kernel, get_kernel
+
+# Points are assembled in chunks so that the (chunk, width^3) temporaries stay small (~50 MB for Peskin).
+_CHUNK_POINTS = 65536
+
+
+def _axis_stencil(kernel: Kernel, coordinate: np.ndarray, box: StaggeredBox, axis: int, component: int,
+                  for_spreading: bool):
+    """Local face indices, weights and validity (m, w) of one axis for component `component`."""
+    stagger = 0.0 if axis == component else 0.5
+    q = (coordinate - box.x0[axis]) / box.dx[axis] - stagger
+    index, weight = kernel.stencil(q)
+    n_axis = box.domain_cells[axis]
+    if box.periodic[axis]:
+        index = np.mod(index, n_axis)
+        if for_spreading and axis == component and box.hi[axis] == n_axis - 1:
+            # Face N duplicates face 0 in a periodic direction; spreading writes both copies.
+            duplicate = np.where(index == 0, n_axis, -1)
+            weight = np.concatenate([weight, np.where(duplicate >= 0, weight, 0.0)], axis=1)
+            index = np.concatenate([index, duplicate], axis=1)
+    local = index - box.lo[axis]
+    extent = box.cells[axis] + (1 if axis == component else 0)
+    valid = (local >= 0) & (local < extent)
+    if not for_spreading and axis == component:
+        # Interpolation reads only owned faces: the upper face of the box belongs to the next box (or is the
+        # periodic copy of face 0) unless it is the non-periodic upper wall of the domain.
+        upper_is_wall = (box.hi[axis] + 1 == n_axis) and not box.periodic[axis]
+        if not upper_is_wall:
+            valid &= local < box.cells[axis]
+    return local, weight, valid
+
+
+def _assemble_rows(kernel: Kernel, points: np.ndarray, box: StaggeredBox, component: int,
+                   for_spreading: bool) -> sp.csr_matrix:
+    """CSR (len(points) x n_faces) of kernel weights for the given points (all assumed near the box)."""
+    shape = box.face_shape(component)
+    n_faces = int(np.prod(shape))
+    m = points.shape[0]
+    data_parts, col_parts, count_parts = [], [], []
+    for start in range(0, m, _CHUNK_POINTS):
+        chunk = points[start:start + _CHUNK_POINTS]
+        (ix, wx, vx), (iy, wy, vy), (iz, wz, vz) = (
+            _axis_stencil(kernel, chunk[:, a], box, a, component, for_spreading) for a in range(3))
+        weight = ((wx * vx)[:, :, None, None] * (wy * vy)[:, None, :, None] * (wz * vz)[:, None, None, :])
+        column = ((ix[:, :, None, None] * shape[1] + iy[:, None, :, None]) * shape[2] + iz[:, None, None, :])
+        weight = weight.reshape(chunk.shape[0], -1)
+        column = column.reshape(chunk.shape[0], -1)
+        keep = weight != 0.0
+        data_parts.append(weight[keep])
+        col_parts.append(column[keep])
+        count_parts.append(keep.sum(axis=1))
+    counts = np.concatenate(count_parts) if count_parts else np.zeros(0, dtype=np.int64)
+    indptr = np.zeros(m + 1, dtype=np.int64)
+    np.cumsum(counts, out=indptr[1:])
+    data = np.concatenate(data_parts) if data_parts else np.zeros(0)
+    cols = np.concatenate(col_parts) if col_parts else np.zeros(0, dtype=np.int64)
+    index_dtype = np.int32 if max(n_faces, data.size) < 2**31 else np.int64
+    matrix = sp.csr_matrix((data, cols.astype(index_dtype), indptr.astype(index_dtype)), shape=(m, n_faces))
+    if np.any(box.domain_cells < kernel.width):
+        matrix.sum_duplicates()   # a stencil wider than a periodic axis wraps onto the same face twice
+    return matrix
+
+
+def points_near_box(points: np.ndarray, box: StaggeredBox, kernel: Kernel) -> np.ndarray:
+    """Indices of the points whose kernel support can touch the box (periodic axes: always kept)."""
+    margin = (kernel.half_support + 1.0) * box.dx
+    lower = box.x0 + box.lo * box.dx - margin
+    upper = box.x0 + (box.hi + 1) * box.dx + margin
+    inside = np.ones(points.shape[0], dtype=bool)
+    for a in range(3):
+        if box.periodic[a] and box.cells[a] < box.domain_cells[a]:
+            # wrap the coordinate into the period starting at the box's lower bound before testing
+            period = box.domain_cells[a] * box.dx[a]
+            shifted = lower[a] + np.mod(points[:, a] - lower[a], period)
+            inside &= shifted <= upper[a]
+        elif not box.periodic[a]:
+            inside &= (points[:, a] >= lower[a]) & (points[:, a] <= upper[a])
+    return np.flatnonzero(inside)
+
+
+def _expand_rows(matrix: sp.csr_matrix, rows: np.ndarray, n_rows: int) -> sp.csr_matrix:
+    """Place the rows of `matrix` at positions `rows` of an (n_rows x n_cols) CSR with empty other rows."""
+    counts = np.zeros(n_rows, dtype=np.int64)
+    counts[rows] = np.diff(matrix.indptr)
+    indptr = np.zeros(n_rows + 1, dtype=matrix.indptr.dtype)
+    np.cumsum(counts, out=indptr[1:])
+    return sp.csr_matrix((matrix.data, matrix.indices, indptr), shape=(n_rows, matrix.shape[1]))
+
+
+def interpolation_operator(points: np.ndarray, box: StaggeredBox, component: int, kernel="roma3",
+                           owned_only: bool = True) -> sp.csr_matrix:
+    """J_d (n_points x n_faces): U_L = J_d @ u_d.ravel(). With owned_only=False the columns of faces the box
+    shares with a neighbour (or the periodic copy of face 0) are included too (used to form S_d)."""
+    kernel = get_kernel(kernel)
+    points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    near = points_near_box(points, box, kernel)
+    rows = _assemble_rows(kernel, points[near], box, component, for_spreading=not owned_only)
+    return _expand_rows(rows, near, points.shape[0])
+
+
+@dataclass
+class BoxOperators:
+    """Interpolation J[d] and spreading S[d] of the three velocity components on one box, for one set of
+    Lagrangian point positions. `active` lists the points whose support touches the box.
+
+    lagrangian_volume: (m,) dV_L = dA_L h [m^3]
+    """
+
+    box: StaggeredBox
+    kernel: Kernel
+    positions: np.ndarray
+    lagrangian_volume: np.ndarray
+    J: tuple
+    S: tuple
+    active: np.ndarray
+
+    @classmethod
+    def build(cls, box: StaggeredBox, positions: np.ndarray, areas: np.ndarray, kernel="roma3") -> "BoxOperators":
+        """Assemble J_d and S_d for Lagrangian points at `positions` (m, 3) [m] with area weights `areas`
+        (m,) [m^2]."""
+        kernel = get_kernel(kernel)
+        positions = np.array(positions, dtype=np.float64).reshape(-1, 3)
+        areas = np.asarray(areas, dtype=np.float64).reshape(-1)
+        m = positions.shape[0]
+        lagrangian_volume = areas * box.h
+        near = points_near_box(positions, box, kernel)
+        scale = sp.diags(lagrangian_volume / box.cell_volume)
+        J, S = [], []
+        for d in range(3):
+            owned = _assemble_rows(kernel, positions[near], box, d, for_spreading=False)
+            J.append(_expand_rows(owned, near, m))
+            upper_is_wall = (box.hi[d] + 1 == box.domain_cells[d]) and not box.periodic[d]
+            if upper_is_wall:
+                every = J[d]     # the box owns all its faces of component d: same columns
+            else:
+                every = _expand_rows(_assemble_rows(kernel, positions[near], box, d, for_spreading=True), near, m)
+            S.append((every.T @ scale).tocsr())     # S_d = J_d^T diag(dV_L) / dV over all faces of the box
+        active = near[np.diff(J[0].indptr)[near] + np.diff(J[1].indptr)[near] + np.diff(J[2].indptr)[near] > 0]
+        return cls(box, kernel, positions, lagrangian_volume, tuple(J), tuple(S), active)
+
+    def interpolate(self, velocities) -> np.ndarray:
+        """(m, 3) velocities at the points [m/s] from face arrays (u, v, w); partial sums on a decomposed grid."""
+        return np.stack([self.J[d] @ np.ravel(velocities[d]) for d in range(3)], axis=1)
+
+    def spread(self, point_values: np.ndarray) -> list[np.ndarray]:
+        """Face arrays (f_u, f_v, f_w) of the Eulerian density of the Lagrangian quantity (m, 3)."""
+        return [(self.S[d] @ point_values[:, d]).reshape(self.box.face_shape(d)) for d in range(3)]
