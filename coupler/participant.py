@@ -1,0 +1,193 @@
+"""Solver side of the protocol: turns a `StructureSolver` / `FluidSolver` into an MPI participant.
+
+`python -m fluid_solver CASE` and `python -m structure_solver CASE` both end up in `main(role, argv)`.
+Every rank of the role runs the same loop; rank 0 of the role answers the coupler. The messages
+(DESIGN §2): interface (structure -> coupler -> fluid), begin, solve, commit, finish, stop; replies
+ready, loads / kinematics, records, finished; error and stopped from any rank.
+"""
+from __future__ import annotations
+
+import argparse
+import logging
+import socket
+import sys
+import time
+import traceback
+from pathlib import Path
+
+import numpy as np
+
+from coupler import protocol, registry
+from coupler.case import CaseError, CaseInputError, load_case
+from coupler.solver_api import InterfaceDescription, SolverContext
+
+
+class StopRequested(Exception):
+    """The coupler told this process to stop (another process failed)."""
+
+
+class _ForwardLogs(logging.Handler):
+    """Collects log records of rank 0; they travel to the coupler with the next reply (no extra messages)."""
+
+    def __init__(self):
+        super().__init__(logging.INFO)
+        self.lines: list[str] = []
+
+    def emit(self, record):
+        self.lines.append(self.format(record))
+
+    def take(self) -> list[str]:
+        lines, self.lines = self.lines, []
+        return lines
+
+
+def parse_args(role: str, argv):
+    parser = argparse.ArgumentParser(prog=f"python -m {role}_solver",
+                                     description=f"fsi-cosim {role} participant (launched by `fsi run`)")
+    parser.add_argument("case")
+    parser.add_argument("--results", help="results folder (default: the case's output.dir)")
+    parser.add_argument("--set", action="append", default=[], dest="overrides", metavar="KEY=VALUE")
+    return parser.parse_args(argv)
+
+
+def check_finite(array: np.ndarray, what: str) -> None:
+    if not np.all(np.isfinite(array)):
+        bad = np.argwhere(~np.isfinite(array))[0]
+        raise FloatingPointError(f"{what} is not finite (first bad entry at index {tuple(int(i) for i in bad)})")
+
+
+class Participant:
+    def __init__(self, role: str, connection: protocol.Connection, solver, context: SolverContext, logs):
+        self.role = role
+        self.conn = connection
+        self.solver = solver
+        self.context = context
+        self.channel = connection.channels["coupler"]
+        self.is_root = connection.rank == 0
+        self.logs = logs
+        self.name = f"{role} rank {connection.rank} ({socket.gethostname()})"
+
+    def reply(self, kind, header=None, arrays=None):
+        if self.is_root:
+            header = dict(header or {})
+            header["log"] = self.logs.take()
+            self.channel.send(0, kind, header, arrays)
+
+    def next_message(self) -> protocol.Message:
+        msg = self.channel.receive(source=0)
+        if msg.kind == "stop":
+            raise StopRequested(msg.header.get("reason", ""))
+        return msg
+
+    def start(self):
+        if self.role == "structure":
+            interface = self.solver.interface()
+            kinematics = np.asarray(self.solver.initial_kinematics(), dtype=float).reshape(-1, 12)
+            check_finite(kinematics, "the initial kinematics")
+            header, arrays = interface.to_arrays()
+            arrays["kinematics"] = kinematics
+            self.reply("interface", header, arrays)
+        else:
+            msg = self.next_message()
+            assert msg.kind == "interface", msg.kind
+            kinematics = msg.arrays.pop("kinematics").reshape(-1, 12)
+            self.solver.initialize(InterfaceDescription.from_arrays(msg.header, msg.arrays), kinematics)
+            self.reply("ready")
+
+    def loop(self) -> int:
+        out_kind, in_name, width = (("loads", "kinematics", 6) if self.role == "fluid"
+                                    else ("kinematics", "loads", 12))
+        while True:
+            msg = self.next_message()
+            if msg.kind == "begin":
+                self.solver.begin_step(msg.header["t"], msg.header["dt"])
+            elif msg.kind == "solve":
+                result = np.asarray(self.solver.solve(msg.arrays[in_name]), dtype=float).reshape(-1, width)
+                if self.is_root:
+                    check_finite(result, f"the {out_kind} computed at step {msg.header['step']} "
+                                         f"iteration {msg.header['iteration']}")
+                self.reply(out_kind, {"iteration": msg.header["iteration"]}, {out_kind: result})
+            elif msg.kind == "commit":
+                records = {k: np.asarray(v, dtype=float) for k, v in (self.solver.commit() or {}).items()}
+                if self.is_root:
+                    for key, value in records.items():
+                        check_finite(value, f"the recorded {key!r} at step {msg.header['step']}")
+                self.reply("records", {"step": msg.header["step"]}, records)
+            elif msg.kind == "finish":
+                summary = self.solver.finalize(msg.header.get("status", "completed")) or {}
+                self.reply("finished", {"summary": summary})
+                return 0
+            else:
+                raise protocol.ProtocolError(f"{self.name}: unexpected message {msg.kind!r}")
+
+    def report_failure(self, reason: str, input_error: bool, timeout_s: float):
+        """Tell the coupler, then wait (politely, bounded) for its stop so that everybody ends together."""
+        deadline = time.monotonic() + timeout_s
+        self.channel.send(0, "error", {"process": self.name, "reason": reason, "input_error": input_error},
+                          deadline=deadline)
+        self.await_stop(deadline)
+
+    def await_stop(self, deadline):
+        while time.monotonic() < deadline:
+            msg = self.channel.receive(source=0, deadline=deadline)
+            if msg is None or msg.kind == "stop":
+                break
+        self.channel.send(0, "stopped", {"process": self.name}, deadline=deadline + 1.0)
+
+
+def main(role: str, argv=None) -> int:
+    args = parse_args(role, sys.argv[1:] if argv is None else argv)
+    try:
+        case = load_case(args.case, args.overrides)
+    except CaseError:
+        # The coupler process reports input errors (same file, same check); solvers just leave.
+        return 2
+    timeout_s = case["coupling"]["startup_timeout_s"]
+    stop_timeout_s = case["coupling"]["stop_timeout_s"]
+    try:
+        conn = protocol.connect(role, timeout_s)
+    except protocol.ProtocolError as exc:
+        print(f"fsi {role}: {exc}", file=sys.stderr, flush=True)
+        protocol.mpi().COMM_WORLD.Abort(1)
+        return 1
+    logs = _ForwardLogs()
+    logs.setFormatter(logging.Formatter(f"[{role}] %(message)s"))
+    root_logger = logging.getLogger()
+    root_logger.setLevel(logging.INFO)
+    if conn.rank == 0:
+        root_logger.addHandler(logs)
+    else:
+        warn = logging.StreamHandler(sys.stderr)
+        warn.setLevel(logging.WARNING)
+        warn.setFormatter(logging.Formatter(f"[{role} rank {conn.rank}] %(message)s"))
+        root_logger.addHandler(warn)
+    results = Path(args.results) if args.results else case.results_dir()
+    context = SolverContext(case.data, case.dir, results, conn.local)
+    participant = None
+    try:
+        factory = registry.solver_factory(role, case[role]["solver"])
+        solver = factory(context)
+        participant = Participant(role, conn, solver, context, logs)
+        participant.start()
+        return participant.loop()
+    except StopRequested:
+        if participant is not None:
+            try:
+                participant.solver.finalize("failed")
+            except Exception:  # noqa: BLE001 - the run is already failing; the coupler has the reason
+                pass
+            participant.channel.send(0, "stopped", {"process": participant.name},
+                                     deadline=time.monotonic() + stop_timeout_s)
+        return 1
+    except Exception as exc:  # noqa: BLE001 - any failure must reach the coupler, not hang the run
+        input_error = isinstance(exc, CaseInputError)
+        reason = f"{type(exc).__name__}: {exc}" if not input_error else str(exc)
+        if not input_error:
+            detail = traceback.format_exc(limit=6)
+            logging.getLogger(__name__).debug(detail)
+            reason += f"\n{detail}" if isinstance(exc, (AssertionError, KeyError, IndexError, TypeError)) else ""
+        name = f"{role} rank {conn.rank} ({socket.gethostname()})"
+        helper = participant or Participant(role, conn, None, context, logs)
+        helper.name = name
+        helper.report_failure(reason, input_error, stop_timeout_s)
+        return 2 if input_error else 1

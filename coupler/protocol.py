@@ -1,0 +1,194 @@
+"""MPI plumbing of a coupled run (DESIGN §1–§2): role split, intercommunicators, messages, polite waiting.
+
+* Every process of the MPMD job says which role it plays; `COMM_WORLD` is split by role name (not by rank
+  order or APPNUM, which srun does not set) and the coupler gets one intercommunicator to each solver group
+  (star topology).
+* A message is a small pickled header (`kind` plus fields) followed by numpy arrays sent as raw buffers.
+* Nobody ever blocks in MPI_Recv/MPI_Wait: an MPI process blocked in a receive busy-polls its core (measured
+  on this machine: two compute ranks 2.3x slower). Waiting is MPI_Test/MPI_Iprobe with a short spin and then
+  sleeps growing to `MAX_SLEEP_S`, which costs well under 1 % of a core.
+"""
+from __future__ import annotations
+
+import os
+import pickle
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+ROLES = ("coupler", "fluid", "structure")
+TAG_HEADER = 11
+TAG_DATA = 12
+TAG_HANDSHAKE = 10
+SPIN_TESTS = 200
+MIN_SLEEP_S = 5.0e-5
+MAX_SLEEP_S = 2.0e-3
+
+
+def mpi():
+    """Import mpi4py late: importing it initialises MPI, which case validation must not need."""
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+    from mpi4py import MPI
+
+    return MPI
+
+
+class ProtocolError(RuntimeError):
+    """The MPI job is not a well-formed coupled run (missing role, participant never started, ...)."""
+
+
+class Backoff:
+    """Spin briefly, then sleep with exponentially growing pauses (bounded): the polite way to wait."""
+
+    def __init__(self):
+        self.tests = 0
+        self.pause = MIN_SLEEP_S
+
+    def wait(self):
+        self.tests += 1
+        if self.tests > SPIN_TESTS:
+            time.sleep(self.pause)
+            self.pause = min(self.pause * 2.0, MAX_SLEEP_S)
+
+
+def wait_all(requests, deadline: float | None = None, watch=None) -> bool:
+    """Complete MPI requests politely. `watch()` is called between tests (may raise to abort the wait).
+    Returns False if `deadline` (time.monotonic) passed first."""
+    MPI = mpi()
+    pending = [r for r in requests if r is not None and r != MPI.REQUEST_NULL]
+    backoff = Backoff()
+    while pending:
+        pending = [r for r in pending if not r.Test()]
+        if not pending:
+            break
+        if deadline is not None and time.monotonic() > deadline:
+            return False
+        if watch is not None:
+            watch()
+        backoff.wait()
+    return True
+
+
+@dataclass
+class Message:
+    kind: str
+    header: dict
+    arrays: dict
+    source: int
+
+
+class Channel:
+    """One side of an intercommunicator; ranks are the remote group's ranks."""
+
+    def __init__(self, comm, name: str):
+        self.comm = comm
+        self.name = name
+        self.pending_sends: list = []
+
+    @property
+    def remote_size(self) -> int:
+        return self.comm.Get_remote_size()
+
+    def post(self, dest: int, kind: str, header: dict | None = None, arrays: dict | None = None) -> list:
+        """Start sending a message; returns the requests (keep the arrays alive until they complete)."""
+        header = dict(header or {})
+        arrays = {k: np.ascontiguousarray(v) for k, v in (arrays or {}).items()}
+        header["kind"] = kind
+        header["_arrays"] = [(name, a.dtype.str, a.shape) for name, a in arrays.items()]
+        requests = [self.comm.isend(header, dest=dest, tag=TAG_HEADER)]
+        for a in arrays.values():
+            if a.size:
+                requests.append(self.comm.Isend(a, dest=dest, tag=TAG_DATA))
+        self.pending_sends.append((requests, arrays))
+        return requests
+
+    def send(self, dest, kind, header=None, arrays=None, deadline=None, watch=None) -> bool:
+        ok = wait_all(self.post(dest, kind, header, arrays), deadline, watch)
+        self.reap()
+        return ok
+
+    def reap(self):
+        """Forget completed sends."""
+        self.pending_sends = [(reqs, arrs) for reqs, arrs in self.pending_sends
+                              if not all(r.Test() for r in reqs)]
+
+    def poll(self, source=None) -> Message | None:
+        """A complete message if one has arrived (headers first, then its arrays), else None."""
+        MPI = mpi()
+        status = MPI.Status()
+        src = MPI.ANY_SOURCE if source is None else source
+        if not self.comm.Iprobe(source=src, tag=TAG_HEADER, status=status):
+            return None
+        sender = status.Get_source()
+        header = self.comm.recv(source=sender, tag=TAG_HEADER)
+        arrays, requests = {}, []
+        for name, dtype, shape in header.pop("_arrays"):
+            buf = np.empty(shape, dtype=np.dtype(dtype))
+            arrays[name] = buf
+            if buf.size:
+                requests.append(self.comm.Irecv(buf, source=sender, tag=TAG_DATA))
+        wait_all(requests)
+        return Message(header.pop("kind"), header, arrays, sender)
+
+    def receive(self, source=None, deadline=None, watch=None) -> Message | None:
+        backoff = Backoff()
+        while True:
+            msg = self.poll(source)
+            if msg is not None:
+                return msg
+            if deadline is not None and time.monotonic() > deadline:
+                return None
+            if watch is not None:
+                watch()
+            backoff.wait()
+
+
+@dataclass
+class Connection:
+    """What `connect` gives a process: its role's communicator and its channels."""
+
+    role: str
+    world: object
+    local: object                      # intracommunicator of this role
+    channels: dict                     # coupler: {"fluid": Channel, "structure": Channel}; solver: {"coupler": ...}
+    sizes: dict                        # ranks per role
+
+    @property
+    def rank(self) -> int:
+        return self.local.Get_rank()
+
+
+def connect(role: str, timeout_s: float = 120.0) -> Connection:
+    """Split COMM_WORLD by role and build the star of intercommunicators.
+
+    The role exchange is a non-blocking allgather over COMM_WORLD completed with a deadline, so a participant
+    that never starts (crashed at import, wrong command line) is reported instead of waited on forever.
+    """
+    MPI = mpi()
+    world = MPI.COMM_WORLD
+    mine = np.array([ROLES.index(role)], dtype=np.int32)
+    roles = np.empty(world.Get_size(), dtype=np.int32)
+    request = world.Iallgather(mine, roles)
+    if not wait_all([request], deadline=time.monotonic() + timeout_s):
+        raise ProtocolError(f"{role}: not every process of the MPI job started within {timeout_s:g} s "
+                            f"(a participant failed to start or was not launched)")
+    sizes = {name: int(np.sum(roles == i)) for i, name in enumerate(ROLES)}
+    missing = [name for name, n in sizes.items() if n == 0]
+    if missing:
+        raise ProtocolError(f"the MPI job has no {' and no '.join(missing)} process: launch all three roles "
+                            f"(see `fsi launch CASE`)")
+    if sizes["coupler"] != 1:
+        raise ProtocolError(f"the MPI job has {sizes['coupler']} coupler processes; exactly one is needed")
+    local = world.Split(color=ROLES.index(role), key=world.Get_rank())
+    leader = {name: int(np.flatnonzero(roles == i)[0]) for i, name in enumerate(ROLES)}
+    channels = {}
+    if role == "coupler":
+        for other in ("fluid", "structure"):
+            inter = local.Create_intercomm(0, world, leader[other], tag=TAG_HANDSHAKE + ROLES.index(other))
+            channels[other] = Channel(inter, other)
+    else:
+        inter = local.Create_intercomm(0, world, leader["coupler"], tag=TAG_HANDSHAKE + ROLES.index(role))
+        channels["coupler"] = Channel(inter, "coupler")
+    return Connection(role, world, local, channels, sizes)

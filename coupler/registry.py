@@ -1,0 +1,40 @@
+"""Which solvers exist for each role, found through the solver packages' own registries.
+
+The coupler never imports solver numerics: a registry entry names, as "module:attribute" strings, the
+solver's JSON schema, its optional semantic `check(case)` and its factory `build(context)`; only the
+schema (plain data) is imported here, the factory only in the solver's own process.
+"""
+from __future__ import annotations
+
+import importlib
+
+
+def _entries(role: str) -> dict[str, dict]:
+    return importlib.import_module(f"{role}_solver.registry").SOLVERS
+
+
+def _resolve(ref: str):
+    module, _, attr = ref.partition(":")
+    return getattr(importlib.import_module(module), attr)
+
+
+def solver_names(role: str) -> list[str]:
+    return sorted(_entries(role))
+
+
+def solver_schema(role: str, name: str) -> dict:
+    return _resolve(_entries(role)[name]["schema"])
+
+
+def solver_check(role: str, name: str, case) -> None:
+    """Run the solver's optional semantic check (raises coupler.case.CaseInputError)."""
+    ref = _entries(role)[name].get("check")
+    if ref:
+        module, _, attr = ref.partition(":")
+        check = getattr(importlib.import_module(module), attr, None)
+        if check is not None:
+            check(case)
+
+
+def solver_factory(role: str, name: str):
+    return _resolve(_entries(role)[name]["build"])

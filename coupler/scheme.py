@@ -1,0 +1,92 @@
+"""The coupling scheme of one time step (DESIGN §2), independent of how the solvers are reached.
+
+`fluid` and `structure` are anything with `begin_step(t, dt)`, `solve(array) -> array` and `commit()`:
+the solver objects themselves (in-process, for tests) or the coupler's MPI proxies.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from coupler import acceleration as acceleration_methods
+from coupler.convergence import Measure, MeasureResult, evaluate_all
+from coupler.predictor import Predictor
+
+
+class CouplingNotConverged(RuntimeError):
+    """max_iterations reached with on_max_iterations: abort."""
+
+
+@dataclass
+class StepResult:
+    iterations: int
+    converged: bool
+    measures: list[MeasureResult]
+    loads: np.ndarray
+    kinematics: np.ndarray
+    omegas: list = field(default_factory=list)
+
+    @property
+    def residual(self) -> float:
+        """The largest relative residual of the last iteration (progress display)."""
+        finite = [m.relative for m in self.measures if np.isfinite(m.relative)]
+        return max(finite) if finite else 0.0
+
+
+def format_iteration(step, t, k, measures, omega) -> str:
+    parts = [f"step {step:6d} t={t:.6g} it {k:3d}"]
+    for m in measures:
+        parts.append(f"{m.data} |d|={m.norm:.3e} rel={m.relative:.3e}{' ok' if m.holds else ''}")
+    if omega is not None:
+        parts.append(f"omega={omega:.4g}")
+    return "  ".join(parts)
+
+
+class CouplingScheme:
+    def __init__(self, coupling: dict, log=None):
+        self.explicit = coupling["scheme"] == "explicit"
+        self.max_iterations = 1 if self.explicit else coupling["max_iterations"]
+        self.min_iterations = 1 if self.explicit else coupling["min_iterations"]
+        self.on_max = coupling["on_max_iterations"]
+        self.measures = [Measure.from_case(spec) for spec in coupling["convergence"]]
+        self.acceleration = acceleration_methods.from_case(coupling["acceleration"])
+        self.predictor = Predictor(coupling["predictor"])
+        self.log = log or (lambda line: None)
+
+    def initialize(self, kinematics0: np.ndarray) -> None:
+        kinematics0 = np.asarray(kinematics0, dtype=float)
+        self.predictor.push(kinematics0)
+        self.kinematics_last = kinematics0
+        self.loads_last = np.zeros((kinematics0.shape[0], 6))
+
+    def advance(self, fluid, structure, step: int, t: float, dt: float) -> StepResult:
+        """Iterate the step t -> t + dt; the caller commits both solvers afterwards."""
+        fluid.begin_step(t, dt)
+        structure.begin_step(t, dt)
+        x = self.predictor.predict()
+        self.acceleration.begin_step(self.kinematics_last)
+        loads_prev = self.loads_last
+        omegas = []
+        for k in range(1, self.max_iterations + 1):
+            loads = np.asarray(fluid.solve(x), dtype=float)
+            x_tilde = np.asarray(structure.solve(loads), dtype=float)
+            measures = evaluate_all(self.measures, loads, loads_prev, x_tilde, x)
+            converged = self.explicit or (k >= self.min_iterations and all(m.holds for m in measures))
+            omega = self.acceleration.omega if k > 1 else None
+            self.log(format_iteration(step, t + dt, k, measures, omega))
+            if converged or k == self.max_iterations:
+                break
+            x = self.acceleration.next(x, x_tilde)
+            omegas.append(self.acceleration.omega)
+            loads_prev = loads
+        if not converged and self.on_max == "abort":
+            raise CouplingNotConverged(
+                f"step {step} (t = {t + dt:.6g} s) did not converge in {self.max_iterations} coupling iterations: "
+                + ", ".join(f"{m.data} rel {m.relative:.2e}" for m in measures if not m.holds)
+                + " (raise coupling.max_iterations, relax the convergence limits or set "
+                  "on_max_iterations: accept)")
+        self.acceleration.end_step()
+        self.predictor.push(x_tilde)
+        self.kinematics_last, self.loads_last = x_tilde, loads
+        return StepResult(k, converged, measures, loads, x_tilde, omegas)

@@ -1,0 +1,31 @@
+"""Interface acceleration from the velocity history, as a fluid would see it.
+
+A fluid that is told velocities, not accelerations, differentiates in time. Second-order backward
+differences (variable-step BDF2, REFERENCES "SBDF2") match what the Navier-Stokes solver's SBDF2 does and
+keep the lag out of the added-mass force: a first-order difference (v_{n+1} - v_n)/dt lags by dt/2, which
+acts as a negative damping of order m_a w^2 dt / 2 and makes the coupled oscillator grow.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+
+class VelocityHistory:
+    """Committed velocities v_n, v_{n-1} and step sizes; `acceleration(v_new, dt)` for the current step."""
+
+    def __init__(self, v0: np.ndarray):
+        self.v_n = np.array(v0, dtype=float)
+        self.v_nm1: np.ndarray | None = None
+        self.dt_prev: float | None = None
+
+    def acceleration(self, v_new: np.ndarray, dt: float) -> np.ndarray:
+        if self.v_nm1 is None:
+            return (v_new - self.v_n) / dt                       # first step: BDF1
+        w = dt / self.dt_prev
+        a0 = (1 + 2 * w) / ((1 + w) * dt)
+        a1 = -(1 + w) / dt
+        a2 = w * w / ((1 + w) * dt)
+        return a0 * v_new + a1 * self.v_n + a2 * self.v_nm1
+
+    def commit(self, v_new: np.ndarray, dt: float) -> None:
+        self.v_nm1, self.v_n, self.dt_prev = self.v_n, np.array(v_new, dtype=float), dt

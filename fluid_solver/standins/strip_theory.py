@@ -1,0 +1,93 @@
+"""Strip-theory added mass for beams, the engineers' "added-mass method" (DESIGN §3, fluid `strip_theory`).
+
+Per node: F = -C_a rho (pi D^2 / 4) l a_n  - 1/2 rho D l C_d |v_n| v_n, where a_n, v_n are the parts of the
+node's acceleration and velocity normal to the beam axis (a strip carries no added mass for motion along
+its own axis), D the outer diameter (with coating) and l the node's tributary length.
+With `added_mass_coefficient: wall`, C_a(e/D) = 0.68 + 1.6/(1 + 5 e/D) for e/D < 0.8, else 1.0 (DNV-RP-F105),
+e the gap between the pipe's underside and the wall, evaluated at the current position.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from coupler.solver_api import FluidSolver, InterfaceDescription, SolverContext
+from fluid_solver.standins.acceleration import VelocityHistory
+
+AXES = {"x": 0, "y": 1, "z": 2}
+
+
+def wall_added_mass_coefficient(gap_over_diameter: np.ndarray) -> np.ndarray:
+    """DNV-RP-F105 C_a(e/D) near a plane wall; gaps below zero (contact) are clipped to zero."""
+    e = np.maximum(np.asarray(gap_over_diameter, dtype=float), 0.0)
+    return np.where(e < 0.8, 0.68 + 1.6 / (1 + 5 * e), 1.0)
+
+
+def node_tangents(interface: InterfaceDescription) -> np.ndarray:
+    """(n, 3) unit tangents: the mean of the adjacent elements' directions, length-weighted."""
+    x = interface.coordinates
+    t = np.zeros_like(x)
+    if len(interface.elements):
+        a, b = interface.elements[:, 0], interface.elements[:, 1]
+        d = x[b] - x[a]
+        np.add.at(t, a, d)
+        np.add.at(t, b, d)
+    norm = np.linalg.norm(t, axis=1, keepdims=True)
+    return np.divide(t, norm, out=np.zeros_like(t), where=norm > 0)
+
+
+class StripTheoryFluid(FluidSolver):
+    def __init__(self, density: float, added_mass_coefficient=1.0, drag_coefficient: float = 0.0,
+                 wall_height: float = 0.0, wall_normal: str = "y"):
+        self.rho = float(density)
+        self.ca = added_mass_coefficient
+        self.cd = float(drag_coefficient)
+        self.wall_height = float(wall_height)
+        self.wall_axis = AXES[wall_normal]
+
+    def initialize(self, interface: InterfaceDescription, kinematics: np.ndarray) -> None:
+        self.interface = interface
+        self.n = interface.n_nodes
+        self.tangent = node_tangents(interface)
+        self.diameter = interface.outer_diameters
+        self.length = interface.tributary_lengths
+        self.history = VelocityHistory(kinematics[:, 6:9])
+
+    def begin_step(self, t: float, dt: float) -> None:
+        self.dt = dt
+
+    def added_mass_coefficients(self, kinematics: np.ndarray) -> np.ndarray:
+        if self.ca != "wall":
+            return np.full(self.n, float(self.ca))
+        centre = self.interface.coordinates[:, self.wall_axis] + kinematics[:, self.wall_axis]
+        gap = centre - 0.5 * self.diameter - self.wall_height
+        return wall_added_mass_coefficient(gap / self.diameter)
+
+    def normal_part(self, vectors: np.ndarray) -> np.ndarray:
+        along = np.einsum("ij,ij->i", vectors, self.tangent)[:, None] * self.tangent
+        return vectors - along
+
+    def added_mass_per_node(self, kinematics: np.ndarray) -> np.ndarray:
+        """(n,) m_a = C_a rho pi D^2/4 l [kg]."""
+        return self.added_mass_coefficients(kinematics) * self.rho * np.pi * self.diameter ** 2 / 4 * self.length
+
+    def solve(self, kinematics: np.ndarray) -> np.ndarray:
+        v = kinematics[:, 6:9]
+        a_n = self.normal_part(self.history.acceleration(v, self.dt))
+        loads = np.zeros((self.n, 6))
+        loads[:, 0:3] = -self.added_mass_per_node(kinematics)[:, None] * a_n
+        if self.cd > 0:
+            v_n = self.normal_part(v)
+            speed = np.linalg.norm(v_n, axis=1, keepdims=True)
+            loads[:, 0:3] -= 0.5 * self.rho * (self.diameter * self.length * self.cd)[:, None] * speed * v_n
+        self._last_velocity = v.copy()
+        return loads
+
+    def commit(self) -> dict:
+        self.history.commit(self._last_velocity, self.dt)
+        return {}
+
+
+def build(context: SolverContext) -> StripTheoryFluid:
+    fluid = context.case["fluid"]
+    return StripTheoryFluid(fluid["density"], fluid["added_mass_coefficient"], fluid["drag_coefficient"],
+                            fluid["wall_height"], fluid["wall_normal"])

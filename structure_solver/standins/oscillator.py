@@ -1,0 +1,61 @@
+"""Rigid body on springs with one interface node (DESIGN §3, structure `oscillator`).
+
+m a + c v + k x = F(t), integrated with the average-acceleration Newmark rule (unconditionally stable,
+energy-conserving, period error (w dt)^2/12). Rotations stay zero. Writes the probe "body".
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from coupler.solver_api import InterfaceDescription, SolverContext, StructureSolver
+
+
+class Oscillator(StructureSolver):
+    def __init__(self, mass, stiffness, damping=0.0, position=(0, 0, 0), x0=(0, 0, 0), v0=(0, 0, 0),
+                 outer_diameter=1.0, length=1.0):
+        self.m = float(mass)
+        self.k = np.broadcast_to(np.asarray(stiffness, dtype=float), (3,)).copy()
+        self.c = np.broadcast_to(np.asarray(damping, dtype=float), (3,)).copy()
+        self.position = np.asarray(position, dtype=float)
+        self.diameter, self.length = float(outer_diameter), float(length)
+        self.x = np.asarray(x0, dtype=float).copy()
+        self.v = np.asarray(v0, dtype=float).copy()
+        self.a = (-self.c * self.v - self.k * self.x) / self.m   # no fluid load at t = 0
+        self._trial = None
+
+    def interface(self) -> InterfaceDescription:
+        return InterfaceDescription(self.position[None, :], np.array([0]), np.array([self.length]),
+                                    np.array([self.diameter]), mass_per_length=np.array([self.m / self.length]))
+
+    def kinematics(self, x, v) -> np.ndarray:
+        out = np.zeros((1, 12))
+        out[0, 0:3], out[0, 6:9] = x, v
+        return out
+
+    def initial_kinematics(self) -> np.ndarray:
+        return self.kinematics(self.x, self.v)
+
+    def begin_step(self, t: float, dt: float) -> None:
+        self.dt = dt
+
+    def solve(self, loads: np.ndarray) -> np.ndarray:
+        dt, m, c, k = self.dt, self.m, self.c, self.k
+        force = loads[0, 0:3]
+        x_pred = self.x + dt * self.v + 0.25 * dt * dt * self.a
+        v_pred = self.v + 0.5 * dt * self.a
+        a_new = (force - c * v_pred - k * x_pred) / (m + 0.5 * dt * c + 0.25 * dt * dt * k)
+        x_new = x_pred + 0.25 * dt * dt * a_new
+        v_new = v_pred + 0.5 * dt * a_new
+        self._trial = (x_new, v_new, a_new)
+        return self.kinematics(x_new, v_new)
+
+    def commit(self) -> dict:
+        self.x, self.v, self.a = self._trial
+        energy = 0.5 * self.m * self.v @ self.v + 0.5 * self.k @ (self.x * self.x)
+        return {"probes/body/displacement": self.x.copy(), "structure/energy": np.array(energy)}
+
+
+def build(context: SolverContext) -> Oscillator:
+    s = context.case["structure"]
+    return Oscillator(s["mass"], s["stiffness"], s["damping"], s["position"], s["initial_displacement"],
+                      s["initial_velocity"], s["outer_diameter"], s["length"])
