@@ -132,6 +132,7 @@ class NavierStokesSolver:
         self.t = 0.0
         self.steps = 0
         self.last_info: dict = {}
+        self._cfl_warned = False
         self.timers = {"advection": 0.0, "diffusion": 0.0, "pressure": 0.0, "total": 0.0}
         self._build_scatters()
         self._set_initial_condition(cfg["initial_condition"])
@@ -250,12 +251,18 @@ class NavierStokesSolver:
         s = sum(self.u[d].dot(self.u[d]) for d in range(3))
         return 0.5 * self.rho * s * dv
 
-    def stability_limits(self) -> dict:
-        """Advective CFL limit dt [s] (max over cells of sum |u_d| / dx_d) and explicit-diffusion limit dt [s]
-        (informative: the viscous term is implicit)."""
-        inv = 0.0
+    def stability_limits(self, padded=None) -> dict:
+        """Advective limit dt_cfl = 1 / max_cells(sum_d |u_d| / dx_d) [s] (cell-centred velocity) and the
+        explicit-diffusion limit 1 / (2 nu sum 1/dx^2) [s] (informative: the viscous term is implicit)."""
+        padded = self.padded_velocity() if padded is None else padded
+        g, nc = GHOSTS, self.layout.patch_cells
+        rate = np.zeros(nc)
         for d in range(3):
-            inv += self.u[d].norm(self.PETSc.NormType.INFINITY) / self.dx[d]
+            s_lo = [slice(g, g + nc[a]) for a in range(3)]
+            s_hi = list(s_lo)
+            s_hi[d] = slice(g + 1, g + nc[d] + 1)
+            rate += np.abs(0.5 * (padded[d][tuple(s_lo)] + padded[d][tuple(s_hi)])) / self.dx[d]
+        inv = float(self.mpi.allreduce(float(rate.max(initial=0.0)), op=_mpi_max()))
         dt_cfl = np.inf if inv == 0.0 else 1.0 / inv
         dt_diff = np.inf if self.nu == 0 else 1.0 / (2.0 * self.nu * float(np.sum(1.0 / self.dx ** 2)))
         return {"dt_cfl": dt_cfl, "dt_diffusion": dt_diff}
@@ -288,14 +295,19 @@ class NavierStokesSolver:
         """Advance u, p from t to t + dt [s]; returns iteration counts, residuals, CFL and divergence."""
         t_start = _time.perf_counter()
         dt = float(dt)
-        limits = self.stability_limits()
+        t0 = _time.perf_counter()
+        padded = self.padded_velocity()
+        limits = self.stability_limits(padded)
         cfl = dt / limits["dt_cfl"]
         if cfl > self.config["max_cfl"]:
             msg = (f"fluid step {self.steps + 1}: CFL {cfl:.3g} exceeds max_cfl {self.config['max_cfl']} "
                    f"(dt {dt:.3g} s, advective limit {limits['dt_cfl']:.3g} s)")
             if cfl > 4.0 * self.config["max_cfl"]:
                 raise UnstableStepError(msg + "; reduce time.dt")
-            warnings.warn(msg, RuntimeWarning)
+            if not self._cfl_warned:           # once per solver; every step is in the log
+                warnings.warn(msg + " (further steps are logged only)", RuntimeWarning)
+                self._cfl_warned = True
+            log.warning(msg)
         first = self.N_prev is None or self.config["time_scheme"] == "sbdf1"
         if first:
             a0, a1, a2, b0, b1 = 1.0 / dt, -1.0 / dt, 0.0, 1.0, 0.0
@@ -308,8 +320,6 @@ class NavierStokesSolver:
         incremental = self.config["projection"] == "incremental"
 
         # explicit advection of u^n
-        t0 = _time.perf_counter()
-        padded = self.padded_velocity()
         nc = self.layout.patch_cells
         N_now = [advection_term(padded, d, nc, self.dx, GHOSTS, self.scheme)[self.owned_slice(d)].ravel()
                  for d in range(3)]
