@@ -168,6 +168,10 @@ class Beam:
                                           f"supports that hold every rigid-body motion", ("supports",)) from None
         return self._static
 
+    def support_reactions(self, u: np.ndarray) -> np.ndarray:
+        """(ndof,) forces and moments of the support springs on the structure at displacement u [N, N m]."""
+        return -self._springs * u
+
     def node_mass_per_length(self) -> np.ndarray:
         """Structural mass per length at every node incl. coating and contents [kg/m] (uniform section)."""
         return np.full(self.n_nodes, self.section.mass_per_length)
