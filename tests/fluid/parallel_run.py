@@ -1,0 +1,41 @@
+"""Run a small flow on however many ranks mpiexec gives and save the gathered fields (rank 0).
+
+    mpiexec -n 2 python tests/fluid/parallel_run.py OUT.npz [cavity|channel]
+"""
+import sys
+
+from mpi4py import MPI
+import numpy as np
+
+import conftest  # noqa: F401  (PETSC_DIR)
+from fluid_cases import cavity_config
+from fluid_solver.navier_stokes import NavierStokesSolver
+
+
+def main(out, kind):
+    if kind == "cavity":
+        cfg = cavity_config(12, 100)
+        cfg["base_cells"] = [12, 10, 3]     # 3D, uneven split of 12 x cells is fine
+        cfg["domain"]["upper"] = [1.0, 1.0, 0.3]
+        cfg["boundaries"]["z_min"] = "slip"
+        cfg["boundaries"]["z_max"] = "wall"
+    else:   # inflow / outflow with periodic z and walls in y
+        cfg = dict(domain={"lower": [0, 0, 0], "upper": [2.0, 1.0, 0.25]}, base_cells=[16, 8, 2],
+                   boundaries={"x_min": {"type": "inflow", "velocity": [1.0, 0, 0]}, "x_max": "outflow",
+                               "y_min": "wall", "y_max": "wall", "z_min": "periodic", "z_max": "periodic"},
+                   density=1.0, viscosity=0.01, probes=[{"name": "mid", "point": [1.0, 0.5, 0.1]}])
+    cfg["linear_solvers"] = {"pressure": "-ksp_rtol 1e-12", "velocity": "-ksp_rtol 1e-12"}
+    s = NavierStokesSolver(cfg, comm=MPI.COMM_WORLD)
+    for _ in range(15):
+        s.step(0.02)
+    probes = s.probes.sample()
+    fields = s.gather_fields()
+    if s.rank == 0:
+        u, v, w = fields[0]
+        np.savez(out, u=u, v=v, w=w, p=fields[1],
+                 probe_velocity=np.array([probes[n][0] for n in s.probes.names]),
+                 probe_pressure=np.array([probes[n][1] for n in s.probes.names]))
+
+
+if __name__ == "__main__":
+    main(sys.argv[1], sys.argv[2] if len(sys.argv) > 2 else "cavity")

@@ -1,0 +1,33 @@
+"""The same run on 1 and 2 fluid ranks agrees to solver tolerance (linear solves to rtol 1e-12)."""
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+HERE = Path(__file__).parent
+ROOT = HERE.parent.parent
+
+
+def mpirun(n, out, kind):
+    cmd = ["mpiexec", "--allow-run-as-root", "--oversubscribe", "-n", str(n), sys.executable,
+           str(HERE / "parallel_run.py"), str(out), kind]
+    env = dict(os.environ, PYTHONPATH=f"{ROOT}{os.pathsep}{HERE}", OMP_NUM_THREADS="1")
+    subprocess.run(cmd, check=True, env=env, timeout=120, capture_output=True)
+    return np.load(out)
+
+
+@pytest.mark.mpi
+@pytest.mark.skipif(shutil.which("mpiexec") is None, reason="no mpiexec")
+@pytest.mark.parametrize("kind", ["cavity", "channel"])
+def test_one_and_two_ranks_agree(tmp_path, kind):
+    one = mpirun(1, tmp_path / "one.npz", kind)
+    two = mpirun(2, tmp_path / "two.npz", kind)
+    for key in ("u", "v", "w", "p", "probe_velocity", "probe_pressure"):
+        scale = max(1.0, float(np.abs(one[key]).max()))
+        # the Krylov iterates differ with the partition (different AMG aggregates, reduction order);
+        # both are converged to rtol 1e-12, so 15 steps differ by far less than 1e-8 of the field scale
+        assert np.abs(one[key] - two[key]).max() < 1e-8 * scale, key
