@@ -1,0 +1,94 @@
+"""The Navier-Stokes fluid as a coupled participant (`fluid.solver: navier_stokes`).
+
+Wraps `NavierStokesSolver`: `begin_step` saves the state (velocity, pressure, the previous step's
+velocity and advection for SBDF2), every `solve` restores it and takes the step, `commit` keeps it and
+returns the probe rows. Until the immersed boundary is integrated, a structure with interface nodes gets
+zero loads (logged at start-up).
+"""
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+
+from coupler.solver_api import LOADS_WIDTH, FluidSolver, InterfaceDescription, SolverContext
+
+log = logging.getLogger(__name__)
+
+
+class NavierStokesParticipant(FluidSolver):
+    def __init__(self, config: dict, comm=None, results_dir=None, fields_interval: int = 0):
+        from .solver import NavierStokesSolver
+
+        self.solver = NavierStokesSolver(config, comm=comm)
+        self.fields_interval = int(fields_interval)
+        self.writer = None
+        if results_dir is not None and self.fields_interval > 0 and self.solver.rank == 0:
+            from pathlib import Path
+
+            from .fields import FieldWriter
+            self.writer = FieldWriter(Path(results_dir) / "fluid", self.solver.x0, self.solver.dx,
+                                      self.solver.layout.cells)
+        self.n_nodes = 0
+        self.dt = None
+        self._saved = None
+        self._stepped = False
+        self._pressure_iterations = []
+
+    # -- FluidSolver -------------------------------------------------------------------------------------
+    def initialize(self, interface: InterfaceDescription, kinematics: np.ndarray) -> None:
+        self.n_nodes = interface.n_nodes
+        if self.n_nodes > 0 and self.solver.rank == 0:
+            log.warning("navier_stokes: the immersed boundary is not coupled yet; the %d interface nodes "
+                        "receive zero fluid loads", self.n_nodes)
+        self._write_fields()      # the initial state
+
+    def begin_step(self, t: float, dt: float) -> None:
+        self.dt = float(dt)
+        self._saved = self.solver.get_state()
+        self._stepped = False
+
+    def solve(self, kinematics: np.ndarray) -> np.ndarray:
+        if self._stepped:                     # a coupling iteration: start again from the saved state
+            self.solver.set_state(self._saved)
+        self.solver.step(self.dt)
+        self._stepped = True
+        return np.zeros((self.n_nodes, LOADS_WIDTH))
+
+    def commit(self) -> dict[str, np.ndarray]:
+        info = self.solver.last_info
+        self._pressure_iterations.append(info.get("pressure_iterations", 0))
+        rows = {"fluid/cfl": np.asarray(info.get("cfl", 0.0)),
+                "fluid/pressure_iterations": np.asarray(float(info.get("pressure_iterations", 0)))}
+        for name, (vel, p) in self.solver.probes.sample().items():
+            rows[f"fluid/probes/{name}/velocity"] = np.asarray(vel, dtype=float)
+            rows[f"fluid/probes/{name}/pressure"] = np.asarray(p, dtype=float)
+        if self.fields_interval > 0 and self.solver.steps % self.fields_interval == 0:
+            self._write_fields()
+        return rows
+
+    def finalize(self, status: str) -> dict:
+        s = self.solver
+        if self.fields_interval > 0 and s.steps % self.fields_interval != 0:
+            self._write_fields()
+        its = np.asarray(self._pressure_iterations, dtype=float)
+        return {"fluid_solver": {
+            "steps": s.steps, "cells": int(np.prod(s.layout.cells)), "ranks": s.size,
+            "pressure_iterations_mean": float(its.mean()) if its.size else 0.0,
+            "time_s": {k: round(v, 3) for k, v in s.timers.items()},
+        }}
+
+    # -- fields ------------------------------------------------------------------------------------------
+    def _write_fields(self) -> None:
+        if self.fields_interval <= 0:
+            return
+        gathered = self.solver.gather_fields()    # collective
+        if self.writer is not None and gathered is not None:
+            faces, pressure = gathered
+            self.writer.write(self.solver.t, self.solver.steps, faces, pressure)
+
+
+def build(context: SolverContext) -> NavierStokesParticipant:
+    case = context.case
+    return NavierStokesParticipant(case["fluid"], comm=context.comm, results_dir=context.results_dir,
+                                   fields_interval=case.get("output", {}).get("fields_interval", 0))
