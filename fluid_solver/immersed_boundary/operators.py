@@ -61,15 +61,18 @@ def _assemble_rows(kernel: Kernel, points: np.ndarray, box: StaggeredBox, compon
     shape = box.face_shape(component)
     n_faces = int(np.prod(shape))
     m = points.shape[0]
+    index_dtype = np.int32 if n_faces < 2**31 else np.int64
     data_parts, col_parts, count_parts = [], [], []
     for start in range(0, m, _CHUNK_POINTS):
         chunk = points[start:start + _CHUNK_POINTS]
         (ix, wx, vx), (iy, wy, vy), (iz, wz, vz) = (
             _axis_stencil(kernel, chunk[:, a], box, a, component, for_spreading) for a in range(3))
-        weight = ((wx * vx)[:, :, None, None] * (wy * vy)[:, None, :, None] * (wz * vz)[:, None, None, :])
-        column = ((ix[:, :, None, None] * shape[1] + iy[:, None, :, None]) * shape[2] + iz[:, None, None, :])
-        weight = weight.reshape(chunk.shape[0], -1)
-        column = column.reshape(chunk.shape[0], -1)
+        c = chunk.shape[0]
+        # tensor product in two steps (x-y plane, then z): one full-size temporary instead of three
+        weight_xy = ((wx * vx)[:, :, None] * (wy * vy)[:, None, :]).reshape(c, -1)
+        weight = (weight_xy[:, :, None] * (wz * vz)[:, None, :]).reshape(c, -1)
+        column_xy = (ix.astype(index_dtype)[:, :, None] * shape[1] + iy.astype(index_dtype)[:, None, :]).reshape(c, -1)
+        column = (column_xy[:, :, None] * shape[2] + iz.astype(index_dtype)[:, None, :]).reshape(c, -1)
         keep = weight != 0.0
         data_parts.append(weight[keep])
         col_parts.append(column[keep])
@@ -79,8 +82,10 @@ def _assemble_rows(kernel: Kernel, points: np.ndarray, box: StaggeredBox, compon
     np.cumsum(counts, out=indptr[1:])
     data = np.concatenate(data_parts) if data_parts else np.zeros(0)
     cols = np.concatenate(col_parts) if col_parts else np.zeros(0, dtype=np.int64)
-    index_dtype = np.int32 if max(n_faces, data.size) < 2**31 else np.int64
-    matrix = sp.csr_matrix((data, cols.astype(index_dtype), indptr.astype(index_dtype)), shape=(m, n_faces))
+    if data.size >= 2**31:
+        index_dtype = np.int64
+    matrix = sp.csr_matrix((data, cols.astype(index_dtype, copy=False), indptr.astype(index_dtype)),
+                           shape=(m, n_faces))
     if np.any(box.domain_cells < kernel.width):
         matrix.sum_duplicates()   # a stencil wider than a periodic axis wraps onto the same face twice
     return matrix
@@ -110,6 +115,14 @@ def _expand_rows(matrix: sp.csr_matrix, rows: np.ndarray, n_rows: int) -> sp.csr
     indptr = np.zeros(n_rows + 1, dtype=matrix.indptr.dtype)
     np.cumsum(counts, out=indptr[1:])
     return sp.csr_matrix((matrix.data, matrix.indices, indptr), shape=(n_rows, matrix.shape[1]))
+
+
+def _keep_columns(matrix: sp.csr_matrix, keep_column: np.ndarray) -> sp.csr_matrix:
+    """Copy of a CSR matrix without the entries in columns where keep_column is False."""
+    keep = keep_column[matrix.indices]
+    kept_before = np.concatenate([[0], np.cumsum(keep)])
+    indptr = kept_before[matrix.indptr].astype(matrix.indptr.dtype)
+    return sp.csr_matrix((matrix.data[keep], matrix.indices[keep], indptr), shape=matrix.shape)
 
 
 def interpolation_operator(points: np.ndarray, box: StaggeredBox, component: int, kernel="roma3",
@@ -149,17 +162,17 @@ class BoxOperators:
         m = positions.shape[0]
         lagrangian_volume = areas * box.h
         near = points_near_box(positions, box, kernel)
-        scale = sp.diags(lagrangian_volume / box.cell_volume)
+        scale = lagrangian_volume / box.cell_volume
         J, S = [], []
         for d in range(3):
-            owned = _assemble_rows(kernel, positions[near], box, d, for_spreading=False)
-            J.append(_expand_rows(owned, near, m))
+            # one assembly over all faces of the box (duplicates included) serves both operators: J keeps
+            # the owned columns only, S is the scaled transpose of the full one
+            every = _expand_rows(_assemble_rows(kernel, positions[near], box, d, for_spreading=True), near, m)
             upper_is_wall = (box.hi[d] + 1 == box.domain_cells[d]) and not box.periodic[d]
-            if upper_is_wall:
-                every = J[d]     # the box owns all its faces of component d: same columns
-            else:
-                every = _expand_rows(_assemble_rows(kernel, positions[near], box, d, for_spreading=True), near, m)
-            S.append((every.T @ scale).tocsr())     # S_d = J_d^T diag(dV_L) / dV over all faces of the box
+            J.append(every if upper_is_wall else _keep_columns(every, box.owned_face_mask(d).ravel()))
+            spread = every.T.tocsr()                # columns of S_d are points: scale them by dV_L / dV
+            spread.data *= scale[spread.indices]
+            S.append(spread)                        # S_d = J_d^T diag(dV_L) / dV over all faces of the box
         active = near[np.diff(J[0].indptr)[near] + np.diff(J[1].indptr)[near] + np.diff(J[2].indptr)[near] > 0]
         return cls(box, kernel, positions, lagrangian_volume, tuple(J), tuple(S), active)
 
