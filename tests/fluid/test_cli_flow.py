@@ -1,0 +1,56 @@
+"""Flow-only runs through the normal CLI (`structure: {solver: none}`): probes in history.h5, fields."""
+import os
+import shutil
+import subprocess
+import sys
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+from fluid_cases import GHIA
+
+ROOT = Path(__file__).resolve().parents[2]
+pytestmark = [pytest.mark.mpi, pytest.mark.skipif(shutil.which("mpiexec") is None, reason="no mpiexec")]
+
+
+def fsi_run(case, out, *sets):
+    cmd = [sys.executable, "-m", "coupler.cli", "run", str(ROOT / "cases" / "verification" / case),
+           "--output", str(out)] + [a for s in sets for a in ("--set", s)]
+    env = dict(os.environ, PYTHONPATH=str(ROOT), OMP_NUM_THREADS="1")
+    proc = subprocess.run(cmd, env=env, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    return h5py.File(out / "history.h5", "r")
+
+
+def test_taylor_green_case_probes_and_fields(tmp_path):
+    h = fsi_run("taylor_green.yaml", tmp_path, "time.end=0.25", "output.fields_interval=10")
+    t = h["time"][:]
+    vel = h["fluid/probes/quarter/velocity"][:]
+    assert vel.shape == (20, 3) and np.allclose(t[-1], 0.25)
+    # exact v at (pi/2, pi/4): sin x cos y e^(-2 nu t); 32^2: interpolation + discretisation error ~1 %
+    exact = np.cos(np.pi / 4) * np.exp(-0.1 * t)
+    assert np.abs(vel[:, 1] - exact).max() < 0.015 * exact.max()
+    # fields: XDMF temporal collection pointing at datasets that exist, with the right shapes
+    xdmf = ET.parse(tmp_path / "fluid" / "fields.xdmf").getroot()
+    items = [d for d in xdmf.iter("DataItem") if d.get("Format") == "HDF"]
+    assert len(items) == 3 * 3          # steps 0, 10, 20 x (velocity, pressure, vorticity)
+    with h5py.File(tmp_path / "fluid" / "fields.h5", "r") as f:
+        for item in items:
+            path = item.text.split(":", 1)[1]
+            dims = tuple(int(x) for x in item.get("Dimensions").split())
+            assert f[path].shape == dims
+        vort = f["step_00000020/vorticity_magnitude"][0]
+        # |omega| = 2 U k |cos x cos y| e^(-2 nu t): peak 2 e^(-0.05) sampled at cell centres
+        assert abs(vort.max() / (2 * np.exp(-0.05)) - 1.0) < 0.02
+
+
+def test_cavity_re100_through_the_cli(tmp_path):
+    # the case file's 32^2 run to t = 30 s (steady); same tolerance argument as tests/fluid/test_cavity.py
+    h = fsi_run("cavity_re100.yaml", tmp_path)
+    for name, ref in GHIA[100].items():
+        vel = h[f"fluid/probes/{name}/velocity"][-1]
+        value = vel[0] if name.startswith("u") else vel[1]
+        assert abs(value - ref) < 0.006, (name, value, ref)
