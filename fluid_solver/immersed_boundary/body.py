@@ -22,16 +22,19 @@ from .operators import BoxOperators
 
 class ImmersedBody:
     """surface: `Surface`; interface: InterfaceDescription; box: the `StaggeredBox` of this rank;
-    kernel: "roma3" | "peskin4"; forcing_iterations: N_f; comm: the fluid communicator (None = serial)."""
+    kernel: "roma3" | "peskin4"; forcing_iterations: N_f; comm: the fluid communicator (None = serial);
+    layout: "box" (face arrays of the whole box, grid convention) or "owned" (only the faces this rank owns,
+    as stored in the Navier-Stokes solver's PETSc vectors), see BoxOperators.build."""
 
     def __init__(self, interface, surface, box: StaggeredBox, kernel="roma3", forcing_iterations: int = 3,
-                 comm=None):
+                 comm=None, layout: str = "box"):
         self.interface = interface
         self.surface = surface
         self.box = box
         self.kernel = get_kernel(kernel)
         self.forcing_iterations = int(forcing_iterations)
         self.comm = comm
+        self.layout = layout
         self.positions = None
         self.velocities = None
         self.operators: BoxOperators | None = None
@@ -54,7 +57,7 @@ class ImmersedBody:
         self.velocities = velocities
         if self.operators is None or not np.array_equal(positions, self.positions):
             self.positions = positions
-            self.operators = BoxOperators.build(self.box, positions, self.surface.area, self.kernel)
+            self.operators = BoxOperators.build(self.box, positions, self.surface.area, self.kernel, self.layout)
             self.inside = self._inside_domain(positions)
             self.operator_builds += 1
 

@@ -57,14 +57,14 @@ def multi_direct_forcing(velocities, dt: float, operators: BoxOperators, target_
         raise ValueError("forcing_iterations must be at least 1")
     if dt <= 0.0:
         raise ValueError("time step must be positive")
-    box = operators.box
+    shapes = operators.shapes
     corrected = [np.array(velocities[d], dtype=np.float64, copy=True) for d in range(3)]
     for d in range(3):
-        if corrected[d].shape != box.face_shape(d):
+        if corrected[d].shape != shapes[d]:
             raise ValueError(f"velocity component {d} has shape {corrected[d].shape}, "
-                             f"expected {box.face_shape(d)} for this box")
+                             f"expected {shapes[d]} for this box")
     target = np.asarray(target_velocity, dtype=np.float64).reshape(-1, 3)
-    density = [np.zeros(box.face_shape(d)) for d in range(3)]
+    density = [np.zeros(shapes[d]) for d in range(3)]
     lagrangian = np.zeros_like(target)
     slip = []
     interpolated = _interpolate(operators, corrected, comm)

@@ -67,6 +67,15 @@ class StaggeredBox:
         shape[component] += 1
         return tuple(int(s) for s in shape)
 
+    def owned_face_shape(self, component: int) -> tuple[int, int, int]:
+        """Shape of the array of the faces of `component` this box owns (the leading ones along the axis):
+        n cells along the axis, plus one at the non-periodic upper domain boundary."""
+        shape = self.cells.copy()
+        d = component
+        if self.hi[d] + 1 == self.domain_cells[d] and not self.periodic[d]:
+            shape[d] += 1
+        return tuple(int(s) for s in shape)
+
     @property
     def cell_volume(self) -> float:
         """Eulerian cell volume dV [m^3]."""

@@ -56,9 +56,17 @@ def _axis_stencil(kernel: Kernel, coordinate: np.ndarray, box: StaggeredBox, axi
 
 
 def _assemble_rows(kernel: Kernel, points: np.ndarray, box: StaggeredBox, component: int,
-                   for_spreading: bool) -> sp.csr_matrix:
-    """CSR (len(points) x n_faces) of kernel weights for the given points (all assumed near the box)."""
-    shape = box.face_shape(component)
+                   for_spreading: bool, layout: str = "box") -> sp.csr_matrix:
+    """CSR (len(points) x n_faces) of kernel weights for the given points (all assumed near the box).
+    layout "box": columns are the box's full face array; "owned": only the faces the box owns (which are
+    the leading ones along the component's axis), for solvers that store every face once."""
+    if layout == "owned":
+        for_spreading = False
+        shape = box.owned_face_shape(component)
+    elif layout == "box":
+        shape = box.face_shape(component)
+    else:
+        raise ValueError(f"unknown face layout {layout!r} (box | owned)")
     n_faces = int(np.prod(shape))
     m = points.shape[0]
     index_dtype = np.int32 if n_faces < 2**31 else np.int64
@@ -139,7 +147,8 @@ def interpolation_operator(points: np.ndarray, box: StaggeredBox, component: int
 @dataclass
 class BoxOperators:
     """Interpolation J[d] and spreading S[d] of the three velocity components on one box, for one set of
-    Lagrangian point positions. `active` lists the points whose support touches the box.
+    Lagrangian point positions. `active` lists the points whose support touches the box; `shapes` are the
+    face-array shapes the operators act on (see `build`, layout).
 
     lagrangian_volume: (m,) dV_L = dA_L h [m^3]
     """
@@ -151,11 +160,16 @@ class BoxOperators:
     J: tuple
     S: tuple
     active: np.ndarray
+    shapes: tuple = None       # face-array shape of each component in the operators' layout
 
     @classmethod
-    def build(cls, box: StaggeredBox, positions: np.ndarray, areas: np.ndarray, kernel="roma3") -> "BoxOperators":
+    def build(cls, box: StaggeredBox, positions: np.ndarray, areas: np.ndarray, kernel="roma3",
+              layout: str = "box") -> "BoxOperators":
         """Assemble J_d and S_d for Lagrangian points at `positions` (m, 3) [m] with area weights `areas`
-        (m,) [m^2]."""
+        (m,) [m^2]. layout "box": face arrays of the whole box (grid convention: n + 1 faces along d, shared
+        and periodic-duplicate faces included, S writes all copies); "owned": face arrays of the faces the
+        box owns only (grid.py), as a solver storing each face once per rank (PETSc vectors) holds them;
+        then S_d is exactly J_d^T diag(dV_L) / dV."""
         kernel = get_kernel(kernel)
         positions = np.array(positions, dtype=np.float64).reshape(-1, 3)
         areas = np.asarray(areas, dtype=np.float64).reshape(-1)
@@ -167,14 +181,16 @@ class BoxOperators:
         for d in range(3):
             # one assembly over all faces of the box (duplicates included) serves both operators: J keeps
             # the owned columns only, S is the scaled transpose of the full one
-            every = _expand_rows(_assemble_rows(kernel, positions[near], box, d, for_spreading=True), near, m)
+            every = _expand_rows(_assemble_rows(kernel, positions[near], box, d, True, layout), near, m)
             upper_is_wall = (box.hi[d] + 1 == box.domain_cells[d]) and not box.periodic[d]
-            J.append(every if upper_is_wall else _keep_columns(every, box.owned_face_mask(d).ravel()))
+            owns_all = upper_is_wall or layout == "owned"
+            J.append(every if owns_all else _keep_columns(every, box.owned_face_mask(d).ravel()))
             spread = every.T.tocsr()                # columns of S_d are points: scale them by dV_L / dV
             spread.data *= scale[spread.indices]
             S.append(spread)                        # S_d = J_d^T diag(dV_L) / dV over all faces of the box
         active = near[np.diff(J[0].indptr)[near] + np.diff(J[1].indptr)[near] + np.diff(J[2].indptr)[near] > 0]
-        return cls(box, kernel, positions, lagrangian_volume, tuple(J), tuple(S), active)
+        shapes = tuple(box.face_shape(d) if layout == "box" else box.owned_face_shape(d) for d in range(3))
+        return cls(box, kernel, positions, lagrangian_volume, tuple(J), tuple(S), active, shapes)
 
     def interpolate(self, velocities) -> np.ndarray:
         """(m, 3) velocities at the points [m/s] from face arrays (u, v, w); partial sums on a decomposed grid."""
@@ -182,4 +198,4 @@ class BoxOperators:
 
     def spread(self, point_values: np.ndarray) -> list[np.ndarray]:
         """Face arrays (f_u, f_v, f_w) of the Eulerian density of the Lagrangian quantity (m, 3)."""
-        return [(self.S[d] @ point_values[:, d]).reshape(self.box.face_shape(d)) for d in range(3)]
+        return [(self.S[d] @ point_values[:, d]).reshape(self.shapes[d]) for d in range(3)]

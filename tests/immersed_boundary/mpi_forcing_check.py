@@ -6,7 +6,7 @@ import numpy as np
 from mpi4py import MPI
 
 sys.path.insert(0, __file__.rsplit("/", 1)[0])
-from conftest import polyline_beam  # noqa: E402
+from ib_beams import polyline_beam  # noqa: E402
 
 from fluid_solver.immersed_boundary import ImmersedBody, StaggeredBox, generate_surface  # noqa: E402
 
@@ -31,23 +31,33 @@ def main():
     lo = np.array([bounds[rank], 0, 0])
     hi = np.array([bounds[rank + 1] - 1, cells[1] - 1, cells[2] - 1])
     box = StaggeredBox(whole.x0, whole.dx, lo, hi, cells, periodic)
-    local = [fields[d][lo[0]:hi[0] + 1 + (d == 0), :, :] for d in range(3)]
-    body = ImmersedBody(beam, surface, box, "roma3", forcing_iterations=4, comm=comm)
-    body.move(kinematics)
-    result = body.force(local, 1e-3)
-    loads = body.loads(1025.0, old, kinematics, 1e-3)
+    errors, active = [], []
+    for layout in ("box", "owned"):
+        if layout == "box":
+            global_fields = fields
+            local = [fields[d][lo[0]:hi[0] + 1 + (d == 0), :, :] for d in range(3)]
+        else:       # each face stored once: drop the periodic copies (face N of u along x, of w along z)
+            global_fields = [fields[0][:-1], fields[1], fields[2][:, :, :-1]]
+            n_x = [box.owned_face_shape(d)[0] for d in range(3)]
+            local = [global_fields[d][lo[0]:lo[0] + n_x[d]] for d in range(3)]
+        body = ImmersedBody(beam, surface, box, "roma3", forcing_iterations=4, comm=comm, layout=layout)
+        body.move(kinematics)
+        result = body.force(local, 1e-3)
+        loads = body.loads(1025.0, old, kinematics, 1e-3)
 
-    serial = ImmersedBody(beam, surface, whole, "roma3", forcing_iterations=4)
-    serial.move(kinematics)
-    expected = serial.force(fields, 1e-3)
-    expected_loads = serial.loads(1025.0, old, kinematics, 1e-3)
+        serial = ImmersedBody(beam, surface, whole, "roma3", forcing_iterations=4, layout=layout)
+        serial.move(kinematics)
+        expected = serial.force(global_fields, 1e-3)
+        expected_loads = serial.loads(1025.0, old, kinematics, 1e-3)
 
-    errors = [np.max(np.abs(result.lagrangian_force - expected.lagrangian_force)) /
-              np.max(np.abs(expected.lagrangian_force))]
-    for d in range(3):
-        reference = expected.velocities[d][lo[0]:hi[0] + 1 + (d == 0), :, :]
-        errors.append(np.max(np.abs(result.velocities[d] - reference)) / np.max(np.abs(reference)))
-    errors.append(np.max(np.abs(loads - expected_loads)) / np.max(np.abs(expected_loads)))
+        errors.append(np.max(np.abs(result.lagrangian_force - expected.lagrangian_force)) /
+                      np.max(np.abs(expected.lagrangian_force)))
+        for d in range(3):
+            reference = expected.velocities[d][lo[0]:lo[0] + result.velocities[d].shape[0], :, :]
+            errors.append(np.max(np.abs(result.velocities[d] - reference)) / np.max(np.abs(reference)))
+        errors.append(np.max(np.abs(loads - expected_loads)) / np.max(np.abs(expected_loads)))
+        active.append(int(body.operators.active.size))
+    errors = [max(errors)]
     worst = comm.allreduce(max(errors), op=MPI.MAX)
     active = comm.allgather(int(body.operators.active.size))
     if rank == 0:

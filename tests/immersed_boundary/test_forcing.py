@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from conftest import straight_beam
+from ib_beams import straight_beam
 from fluid_solver.immersed_boundary import (BoxOperators, ImmersedBody, StaggeredBox, generate_surface,
                                             multi_direct_forcing, surface_motion)
 

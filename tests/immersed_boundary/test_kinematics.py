@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from conftest import polyline_beam
+from ib_beams import polyline_beam
 from fluid_solver.immersed_boundary import generate_surface, rotate, surface_motion
 
 

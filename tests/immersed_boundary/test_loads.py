@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from conftest import polyline_beam, straight_beam
+from ib_beams import polyline_beam, straight_beam
 from fluid_solver.immersed_boundary import (StaggeredBox, ImmersedBody, generate_surface,
                                             internal_fluid_inertia, point_forces_to_nodes, surface_motion)
 from fluid_solver.immersed_boundary.kinematics import node_positions

@@ -122,3 +122,34 @@ def test_rank_decomposed_boxes_sum_to_the_single_box(kernel, periodic, rng):
                 np.testing.assert_allclose(spread, expected, rtol=1e-13, atol=1e-13 * np.abs(expected).max())
             assert ops.active.size < 300        # the restriction to nearby points is effective
     np.testing.assert_allclose(total, reference.interpolate(fields), rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("periodic", [(False, False, False), (True, False, True)])
+def test_owned_layout_matches_the_box_layout_on_owned_faces(periodic, rng):
+    """Solvers that store each face once (periodic axes: n faces) use layout="owned": the same weights as
+    the box layout on the owned faces, and S exactly J^T dV_L / dV; split into slabs along x, the slabs'
+    owned arrays tile the global owned array and the sums agree with the single box."""
+    cells = np.array([12, 8, 6])
+    whole = StaggeredBox.uniform([0, 0, 0], [1.2, 0.8, 0.6], cells, periodic)
+    points = rng.uniform([0, 0.2, 0], [1.2, 0.6, 0.6], size=(250, 3))
+    areas = rng.uniform(0.5, 1.5, 250) * whole.h**2
+    box_ops = BoxOperators.build(whole, points, areas, "peskin4")
+    owned_ops = BoxOperators.build(whole, points, areas, "peskin4", layout="owned")
+    F = rng.normal(size=(250, 3))
+    for d in range(3):
+        mask = whole.owned_face_mask(d).ravel()
+        np.testing.assert_allclose(owned_ops.J[d].toarray(), box_ops.J[d].toarray()[:, mask], atol=1e-15)
+        scaled = (owned_ops.J[d].T @ np.diag(owned_ops.lagrangian_volume / whole.cell_volume))
+        np.testing.assert_allclose(owned_ops.S[d].toarray(), scaled, atol=1e-15)
+        assert owned_ops.shapes[d] == tuple(whole.cells + (np.arange(3) == d) * (not periodic[d]))
+    fields = [rng.normal(size=owned_ops.shapes[d]) for d in range(3)]
+    whole_spread = owned_ops.spread(F)
+    total = np.zeros((250, 3))
+    for lo_x, hi_x in ((0, 4), (5, 11)):
+        part = StaggeredBox(whole.x0, whole.dx, [lo_x, 0, 0], [hi_x, cells[1] - 1, cells[2] - 1], cells, periodic)
+        ops = BoxOperators.build(part, points, areas, "peskin4", layout="owned")
+        n_x = [ops.shapes[d][0] for d in range(3)]
+        total += ops.interpolate([fields[d][lo_x:lo_x + n_x[d]] for d in range(3)])
+        for d, spread in enumerate(ops.spread(F)):
+            np.testing.assert_allclose(spread, whole_spread[d][lo_x:lo_x + n_x[d]], rtol=1e-13, atol=1e-13)
+    np.testing.assert_allclose(total, owned_ops.interpolate(fields), rtol=1e-12, atol=1e-12)

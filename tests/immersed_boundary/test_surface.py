@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from conftest import polyline_beam, straight_beam
+from ib_beams import polyline_beam, straight_beam
 from fluid_solver.immersed_boundary import generate_surface, read_stl, surface_from_stl, write_stl
 
 
