@@ -67,9 +67,8 @@ class KrylovSolver:
         self.PETSc = PETSc
         self.name = name
         self.prefix = f"ns{next(_instances)}_{name}_"
-        opts = PETSc.Options()
-        for key, val in parse_options(DEFAULT_OPTIONS.get(name, "")) + parse_options(options or ""):
-            opts.setValue(self.prefix + key, val)
+        # defaults first, case options override; kept until set_operator has configured the KSP
+        self.options = dict(parse_options(DEFAULT_OPTIONS.get(name, "")) + parse_options(options or ""))
         self.ksp = PETSc.KSP().create(comm=comm)
         self.ksp.setOptionsPrefix(self.prefix)
         self.nullspace = PETSc.NullSpace().create(constant=True, comm=comm) if nullspace else None
@@ -84,8 +83,17 @@ class KrylovSolver:
             mat.setNullSpace(self.nullspace)
         self.matrix = mat
         self.ksp.setOperators(mat)
-        self.ksp.setFromOptions()
-        self.ksp.setUp()
+        # PETSc's options database holds at most 512 entries: insert this solver's options only while
+        # the KSP and its preconditioner (incl. multigrid levels) read them, then remove them again
+        opts = self.PETSc.Options()
+        for key, val in self.options.items():
+            opts.setValue(self.prefix + key, val)
+        try:
+            self.ksp.setFromOptions()
+            self.ksp.setUp()
+        finally:
+            for key in self.options:
+                opts.delValue(self.prefix + key)
 
     def solve(self, rhs, x, warm_start: bool = False) -> int:
         if self.nullspace is not None:

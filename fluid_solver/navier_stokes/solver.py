@@ -58,6 +58,10 @@ class NavierStokesSolver:
     """The fluid core. `comm` is the fluid group's mpi4py communicator (None: serial / PETSc's world)."""
 
     def __init__(self, config: dict, comm=None, body_forcing=None):
+        """config: the fluid section (keys of schema.py, SI units). body_forcing(solver, u_star, dt, a0):
+        optional hook called after the viscous predictor with the three PETSc Vecs of u* [m/s] (owned faces),
+        which it may modify in place before the projection: the immersed boundary sets u* to the body
+        velocity there; a body force f [m/s^2] corresponds to u* += f / a0 (a0 [1/s], the BDF coefficient)."""
         cfg = _config_defaults(config)
         self.config = cfg
         levels = int(cfg["refinement"].get("levels", 0))

@@ -8,3 +8,11 @@ if "PETSC_DIR" not in os.environ:
     _dirs = sorted(glob.glob("/usr/lib/petscdir/petsc3.*/*-real"))
     if _dirs:
         os.environ["PETSC_DIR"] = _dirs[0]
+
+# the fluid tests share small case builders (fluid_cases.py); with --import-mode=importlib pytest does not
+# put test folders on sys.path, so add this one
+import sys as _sys
+from pathlib import Path as _Path
+
+if str(_Path(__file__).parent) not in _sys.path:
+    _sys.path.insert(0, str(_Path(__file__).parent))

@@ -131,3 +131,25 @@ def test_taylor_green_pressure_incremental():
     p = s.p.getArray()
     err = np.abs((p - p.mean()) - (p_exact - p_exact.mean())).max()
     assert err < 0.01 * np.abs(p_exact).max() * 4        # |p| ~ 0.5; measured error below 2 %
+
+
+def test_body_forcing_hook_acts_on_u_star_before_the_projection():
+    # the immersed-boundary hook: a callback may modify u* before the projection; a body force f [m/s^2]
+    # enters the implicit system a0 u* = ... + f, i.e. adds f / a0 to u*. BDF schemes integrate a constant
+    # force exactly, so a uniform flow must gain exactly f t.
+    calls = []
+
+    def forcing(solver, u_star, dt, a0):
+        calls.append((dt, a0))
+        u_star[0].shift(2.0 / a0)           # f = 2 m/s^2 along x
+        u_star[1].array[:] += 0.1 * np.random.default_rng(len(calls)).standard_normal(u_star[1].getLocalSize())
+
+    cfg = box(boundaries=PERIODIC, initial_condition={"type": "uniform", "velocity": [0.5, 0, 0]})
+    s = NavierStokesSolver(cfg, body_forcing=forcing)
+    for _ in range(3):
+        s.step(0.01)
+    assert [c[0] for c in calls] == [0.01] * 3 and calls[0][1] == pytest.approx(100.0)    # SBDF1: a0 = 1/dt
+    assert calls[1][1] == pytest.approx(1.5 / 0.01)                                        # SBDF2: 3/(2 dt)
+    # the uniform part survives the projection, the random v part is projected to divergence-free
+    assert np.abs(s.u[0].getArray().mean() - (0.5 + 3 * 0.01 * 2.0)) < 1e-12
+    assert s.max_divergence() < 1e-9

@@ -59,3 +59,30 @@ def test_kinetic_energy_decay_rate():
 def test_divergence_free_and_periodic_consistency():
     s, _ = run(32, 10)
     assert s.max_divergence() < 1e-10       # projection to rtol 1e-10 of an O(1) field on 32^2
+
+
+def test_sbdf1_option_is_first_order_in_time():
+    # the SBDF1 (backward/forward Euler) option: error ratio ~2 per halving of dt
+    ref, _ = run(32, 256)
+    u_ref = [ref.u[d].getArray().copy() for d in range(2)]
+    errors = []
+    for steps in (16, 32):
+        s, _ = run(32, steps, time_scheme="sbdf1")
+        errors.append(max(float(np.abs(s.u[d].getArray() - u_ref[d]).max()) for d in range(2)))
+    assert 0.8 < observed_orders(errors)[0] < 1.3, errors
+
+
+def test_variable_step_sbdf2_stays_second_order():
+    # steps alternate between 0.75 and 1.25 of the mean (ratio w = 5/3 and 3/5): the variable-step
+    # coefficients keep second order; with constant-step coefficients the error would be O(dt)
+    ref, _ = run(32, 256)
+    u_ref = [ref.u[d].getArray().copy() for d in range(2)]
+    errors = []
+    for steps in (16, 32):
+        s = NavierStokesSolver(taylor_green_config(32))
+        base = 1.0 / steps
+        for i in range(steps):
+            s.step(base * (0.75 if i % 2 == 0 else 1.25))
+        assert s.t == pytest.approx(1.0)
+        errors.append(max(float(np.abs(s.u[d].getArray() - u_ref[d]).max()) for d in range(2)))
+    assert observed_orders(errors)[0] > 1.8, errors
