@@ -151,5 +151,6 @@ def test_body_forcing_hook_acts_on_u_star_before_the_projection():
     assert [c[0] for c in calls] == [0.01] * 3 and calls[0][1] == pytest.approx(100.0)    # SBDF1: a0 = 1/dt
     assert calls[1][1] == pytest.approx(1.5 / 0.01)                                        # SBDF2: 3/(2 dt)
     # the uniform part survives the projection, the random v part is projected to divergence-free
-    assert np.abs(s.u[0].getArray().mean() - (0.5 + 3 * 0.01 * 2.0)) < 1e-12
+    # to the velocity solver tolerance (rtol 1e-10 of |rhs| ~ 0.5 sqrt(n_faces)): measured 9e-12
+    assert np.abs(s.u[0].getArray().mean() - (0.5 + 3 * 0.01 * 2.0)) < 1e-9
     assert s.max_divergence() < 1e-9
