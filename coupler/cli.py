@@ -1,0 +1,199 @@
+"""`fsi`: the command line of fsi-cosim (DESIGN §5).
+
+    fsi run CASE [--set k=v]... [--output DIR]    the coupled MPMD run
+    fsi validate CASE [--set k=v]...              check the case, run nothing
+    fsi launch CASE [--set k=v]... [--output DIR] print the mpiexec and srun --multi-prog commands
+    fsi modes CASE [--output DIR]                 eigen-analysis of the structure in vacuum
+    fsi postprocess DIR [--compare DIR2]          FRF, identified frequencies and damping, plots
+    fsi surface CASE -o FILE.stl                  the immersed surface generated from the structure
+
+Exit codes: 0 success, 2 invalid input (the message names file, line and key), 1 the run failed.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import shlex
+import sys
+from pathlib import Path
+
+from coupler.case import CaseError, load_case
+
+EXIT_OK, EXIT_FAILED, EXIT_INPUT = 0, 1, 2
+
+
+def _case_arguments(p, output=True):
+    p.add_argument("case", help="YAML case file")
+    p.add_argument("--set", action="append", default=[], dest="overrides", metavar="KEY.PATH=VALUE",
+                   help="override a case key (validated like the file); repeatable")
+    if output:
+        p.add_argument("--output", help="results folder (default: the case's output.dir)")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="fsi", description="fsi-cosim: partitioned fluid-structure "
+                                     "co-simulation (coupler + fluid + structure processes over MPI)")
+    sub = parser.add_subparsers(dest="command", required=True)
+    _case_arguments(sub.add_parser("run", help="run the coupled case (MPMD)"))
+    _case_arguments(sub.add_parser("validate", help="check a case file"), output=False)
+    _case_arguments(sub.add_parser("launch", help="print the MPMD command for clusters"))
+    p = sub.add_parser("modes", help="structure eigen-analysis in vacuum")
+    _case_arguments(p)
+    p = sub.add_parser("postprocess", help="pluck-test analysis of a results folder")
+    p.add_argument("results", help="results folder of a run")
+    p.add_argument("--compare", help="results folder of a second run (e.g. strip theory) for the table")
+    p = sub.add_parser("surface", help="write the immersed surface generated from the structure as STL")
+    _case_arguments(p, output=False)
+    p.add_argument("-o", "--output", required=True, help="STL file to write")
+    p.add_argument("--spacing", type=float, help="surface point spacing [m] (default: the fluid's finest h)")
+    return parser
+
+
+def _input_error(exc) -> int:
+    print(f"fsi: invalid input: {exc}", file=sys.stderr)
+    return EXIT_INPUT
+
+
+def cmd_validate(args) -> int:
+    case = load_case(args.case, args.overrides)
+    steps = int(round(case["time"]["end"] / case["time"]["dt"]))
+    print(f"ok: {case.path}: case {case['case']!r}, fluid {case['fluid']['solver']} "
+          f"({case['fluid']['ranks']} rank(s)), structure {case['structure']['solver']}, {steps} steps of "
+          f"{case['time']['dt']:g} s, coupling {case['coupling']['scheme']}/"
+          f"{case['coupling']['acceleration']['method']}")
+    return EXIT_OK
+
+
+def cmd_launch(args) -> int:
+    from coupler import launcher
+
+    case = load_case(args.case, args.overrides)
+    results = case.results_dir(args.output)
+    try:
+        mpi = launcher.detect_mpi()
+    except FileNotFoundError:
+        mpi = launcher.MPIInfo("openmpi", "mpiexec", "")
+    cmd = launcher.mpiexec_command(case, case.path, results, args.overrides, mpi, for_cluster=True)
+    srun, conf = launcher.srun_multiprog(case, case.path, results, args.overrides)
+    print("# mpiexec (MPMD), from the folder you run in:")
+    print(shlex.join(cmd))
+    print("\n# Slurm: save the next three lines as fsi-multiprog.conf, then run the srun line")
+    print(conf, end="")
+    print(srun)
+    return EXIT_OK
+
+
+def cmd_run(args) -> int:
+    from coupler import launcher
+
+    case = load_case(args.case, args.overrides)
+    results = case.results_dir(args.output)
+    try:
+        mpi = launcher.detect_mpi()
+    except FileNotFoundError as exc:
+        print(f"fsi: {exc}", file=sys.stderr)
+        return EXIT_FAILED
+    cmd = launcher.mpiexec_command(case, case.path, results, args.overrides, mpi)
+    results.mkdir(parents=True, exist_ok=True)
+    stale = results / "summary.json"
+    if stale.exists():
+        stale.unlink()
+    env = {"FSI_PROGRESS_INTERVAL": "0.25"} if sys.stdout.isatty() else {}
+    print(f"fsi: {case['case']}: {sum(launcher.rank_counts(case).values())} processes "
+          f"({mpi.flavour}), results in {results}", flush=True)
+    code, tail = launcher.run_mpmd(cmd, case["coupling"]["stop_timeout_s"], env)
+    launcher.ensure_run_ended_cleanly(results, code, tail)
+    summary_path = results / "summary.json"
+    summary = json.loads(summary_path.read_text()) if summary_path.exists() else {}
+    if summary.get("status") != "completed":
+        if not summary_path.exists():
+            from coupler.runner import write_json_atomic
+
+            write_json_atomic(summary_path, {"status": "failed", "error": launcher.describe_abnormal_end(tail)})
+        reason = summary.get("error") or launcher.describe_abnormal_end(tail)
+        print(f"fsi: {case['case']} failed: {reason}", file=sys.stderr)
+        return EXIT_INPUT if code == EXIT_INPUT else EXIT_FAILED
+    c = summary["coupling"]
+    print(f"fsi: {case['case']} completed: {summary['steps']} steps to t = {summary['time_end']:.6g} s in "
+          f"{summary['wall_time_s']:.1f} s; coupling iterations mean {c['iterations_mean']:.2f}, "
+          f"max {c['iterations_max']}, non-converged steps {c['nonconverged_steps']}")
+    if case["output"]["postprocess"]:
+        return cmd_postprocess(argparse.Namespace(results=str(results), compare=None))
+    return EXIT_OK
+
+
+def cmd_modes(args) -> int:
+    from coupler.solver_api import SolverContext
+
+    case = load_case(args.case, args.overrides)
+    if case["structure"]["solver"] != "timoshenko":
+        print(f"fsi: invalid input: {case.path}: structure.solver: `fsi modes` needs the timoshenko solver, "
+              f"the case has {case['structure']['solver']!r}", file=sys.stderr)
+        return EXIT_INPUT
+    from structure_solver.timoshenko.modes import run_modes
+
+    output = Path(args.output) if args.output else case.results_dir()
+    output.mkdir(parents=True, exist_ok=True)
+    run_modes(SolverContext(case.data, case.dir, output), output)
+    return EXIT_OK
+
+
+def cmd_postprocess(args) -> int:
+    results = Path(args.results)
+    if not (results / "history.h5").exists():
+        print(f"fsi: invalid input: {results}: no history.h5 here (not a results folder of `fsi run`)",
+              file=sys.stderr)
+        return EXIT_INPUT
+    if args.compare and not (Path(args.compare) / "history.h5").exists():
+        print(f"fsi: invalid input: --compare {args.compare}: no history.h5 there", file=sys.stderr)
+        return EXIT_INPUT
+    import postprocess
+
+    out = postprocess.run(results, compare=Path(args.compare) if args.compare else None)
+    table = out.get("table") if isinstance(out, dict) else None
+    if table:
+        print(table)
+    return EXIT_OK
+
+
+def cmd_surface(args) -> int:
+    from coupler import registry
+    from coupler.solver_api import SolverContext
+    from fluid_solver.immersed_boundary import surface as ib_surface
+
+    case = load_case(args.case, args.overrides)
+    context = SolverContext(case.data, case.dir, Path("."))
+    structure = registry.solver_factory("structure", case["structure"]["solver"])(context)
+    interface = structure.interface()
+    spacing = args.spacing
+    if spacing is None:
+        fluid = case["fluid"]
+        if fluid["solver"] == "navier_stokes":
+            lower, upper = fluid["domain"]["lower"], fluid["domain"]["upper"]
+            levels = fluid.get("refinement", {}).get("levels", 0)
+            spacing = min((u - l) / n for l, u, n in zip(lower, upper, fluid["base_cells"])) / 2 ** levels
+        else:
+            spacing = float(min(interface.outer_diameters)) / 8
+    surf = ib_surface.generate_surface(interface, spacing)
+    ib_surface.write_stl(surf, args.output)
+    print(f"fsi: wrote {args.output} (spacing {spacing:.4g} m)")
+    return EXIT_OK
+
+
+COMMANDS = {"run": cmd_run, "validate": cmd_validate, "launch": cmd_launch, "modes": cmd_modes,
+            "postprocess": cmd_postprocess, "surface": cmd_surface}
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return COMMANDS[args.command](args)
+    except CaseError as exc:
+        return _input_error(exc)
+    except KeyboardInterrupt:
+        print("fsi: interrupted", file=sys.stderr)
+        return EXIT_FAILED
+
+
+if __name__ == "__main__":
+    sys.exit(main())

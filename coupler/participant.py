@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import socket
 import sys
 import time
@@ -56,6 +57,16 @@ def check_finite(array: np.ndarray, what: str) -> None:
         raise FloatingPointError(f"{what} is not finite (first bad entry at index {tuple(int(i) for i in bad)})")
 
 
+def injected_fault(role: str, rank: int):
+    """Test hook: FSI_INJECT_FAULT="<role>:<rank>:<step>:<raise|nan|hang>" makes that process fail in its
+    first `solve` of that step (the failure-handling tests use it; nothing else does)."""
+    spec = os.environ.get("FSI_INJECT_FAULT", "")
+    parts = spec.split(":")
+    if len(parts) == 4 and parts[0] == role and int(parts[1]) == rank:
+        return int(parts[2]), parts[3]
+    return None
+
+
 class Participant:
     def __init__(self, role: str, connection: protocol.Connection, solver, context: SolverContext, logs):
         self.role = role
@@ -66,6 +77,7 @@ class Participant:
         self.is_root = connection.rank == 0
         self.logs = logs
         self.name = f"{role} rank {connection.rank} ({socket.gethostname()})"
+        self.fault = injected_fault(role, connection.rank)
 
     def reply(self, kind, header=None, arrays=None):
         if self.is_root:
@@ -103,6 +115,8 @@ class Participant:
                 self.solver.begin_step(msg.header["t"], msg.header["dt"])
             elif msg.kind == "solve":
                 result = np.asarray(self.solver.solve(msg.arrays[in_name]), dtype=float).reshape(-1, width)
+                if self.fault and self.fault[0] == msg.header["step"]:
+                    result = self.inject(result)
                 if self.is_root:
                     check_finite(result, f"the {out_kind} computed at step {msg.header['step']} "
                                          f"iteration {msg.header['iteration']}")
@@ -119,6 +133,14 @@ class Participant:
                 return 0
             else:
                 raise protocol.ProtocolError(f"{self.name}: unexpected message {msg.kind!r}")
+
+    def inject(self, result):
+        kind = self.fault[1]
+        if kind == "nan":
+            return np.full_like(result, np.nan)
+        if kind == "hang":
+            time.sleep(3600)
+        raise RuntimeError(f"injected fault (FSI_INJECT_FAULT={os.environ['FSI_INJECT_FAULT']})")
 
     def report_failure(self, reason: str, input_error: bool, timeout_s: float):
         """Tell the coupler, then wait (politely, bounded) for its stop so that everybody ends together."""

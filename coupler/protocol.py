@@ -160,7 +160,59 @@ class Connection:
         return self.local.Get_rank()
 
 
+_WATCHDOG = r"""
+import os, select, signal, sys, time
+parent, timeout, message = int(sys.argv[1]), float(sys.argv[2]), sys.argv[3]
+ready, _, _ = select.select([sys.stdin], [], [], timeout)
+if ready and sys.stdin.readline().strip() == "connected":
+    sys.exit(0)
+if ready:                      # pipe closed: the parent is gone already
+    sys.exit(0)
+sys.stderr.write(message + "\n"); sys.stderr.flush()
+for sig in (signal.SIGTERM, signal.SIGKILL):
+    try:
+        os.kill(parent, sig)
+    except ProcessLookupError:
+        sys.exit(0)
+    time.sleep(2.0)
+"""
+
+
+class StartupWatchdog:
+    """A tiny helper process that ends this one if it has not connected to the others in time.
+
+    Open MPI's MPI_Init waits for every process of the job (its start-up exchange), inside C code that holds
+    the GIL, so a participant that never starts would hang everybody before any Python timeout could act.
+    The watchdog is a separate process: it prints the reason and terminates this process, after which
+    mpiexec takes the whole job down."""
+
+    def __init__(self, role: str, timeout_s: float):
+        import subprocess
+        import sys
+
+        message = (f"fsi {role}: not every process of the MPI job started within {timeout_s:g} s (a participant "
+                   f"failed to start, crashed before MPI start-up, or was not launched)")
+        self.proc = subprocess.Popen([sys.executable, "-c", _WATCHDOG, str(os.getpid()), str(timeout_s), message],
+                                     stdin=subprocess.PIPE, text=True)
+
+    def connected(self) -> None:
+        try:
+            self.proc.stdin.write("connected\n")
+            self.proc.stdin.close()
+        except (BrokenPipeError, OSError):
+            pass
+        self.proc.wait()
+
+
 def connect(role: str, timeout_s: float = 120.0) -> Connection:
+    watchdog = StartupWatchdog(role, timeout_s)
+    try:
+        return _connect(role, timeout_s)
+    finally:
+        watchdog.connected()
+
+
+def _connect(role: str, timeout_s: float) -> Connection:
     """Split COMM_WORLD by role and build the star of intercommunicators.
 
     The role exchange is a non-blocking allgather over COMM_WORLD completed with a deadline, so a participant

@@ -1,0 +1,236 @@
+"""Building and running the MPMD command of a case (DESIGN §1).
+
+    mpiexec -n 1 python -m coupler CASE : -n NF python -m fluid_solver CASE : -n NS python -m structure_solver CASE
+
+with the flags the local MPI needs: Open MPI as root needs --allow-run-as-root, and more ranks than cores
+need --oversubscribe; MPICH (Hydra) needs neither. Every rank runs one thread (OMP/OpenBLAS/MKL = 1).
+"""
+from __future__ import annotations
+
+import os
+import re
+import shlex
+import shutil
+import signal
+import subprocess
+import sys
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from coupler.progress import PREFIX as PROGRESS_PREFIX
+
+THREAD_VARIABLES = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+# Open MPI's own banners after a failure repeat what the coupler already said; they are dropped from the
+# stream (the coupler's message names the process and the reason).
+OPENMPI_NOISE = ("Primary job", "mpiexec detected that one or more processes exited",
+                 "MPI_ABORT was invoked", "NOTE: invoking MPI_ABORT", "You may or may not see output",
+                 "mpiexec has exited due to process", "prterun detected", "prterun has exited")
+
+
+@dataclass
+class MPIInfo:
+    flavour: str          # "openmpi" | "mpich" | "unknown"
+    executable: str
+    version: str
+
+
+def detect_mpi(executable: str | None = None) -> MPIInfo:
+    exe = executable or os.environ.get("FSI_MPIEXEC") or shutil.which("mpiexec") or shutil.which("mpirun")
+    if not exe:
+        raise FileNotFoundError("no mpiexec on PATH (install openmpi-bin, or run `make bootstrap`)")
+    try:
+        out = subprocess.run([exe, "--version"], capture_output=True, text=True, timeout=20)
+        text = out.stdout + out.stderr
+    except (OSError, subprocess.TimeoutExpired) as exc:
+        raise FileNotFoundError(f"{exe} --version failed: {exc}") from None
+    if re.search(r"Open ?MPI|OpenRTE|prterun", text, re.I):
+        flavour = "openmpi"
+    elif re.search(r"HYDRA|MPICH|Intel", text, re.I):
+        flavour = "mpich"
+    else:
+        flavour = "unknown"
+    return MPIInfo(flavour, exe, text.strip().splitlines()[0] if text.strip() else "")
+
+
+def available_cores() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:
+        return os.cpu_count() or 1
+
+
+def rank_counts(case) -> dict:
+    return {"coupler": 1, "fluid": int(case["fluid"]["ranks"]), "structure": int(case["structure"]["ranks"])}
+
+
+def participant_args(case_path, results, overrides) -> list[str]:
+    args = [str(case_path), "--results", str(results)]
+    for o in overrides:
+        args += ["--set", o]
+    return args
+
+
+def mpiexec_command(case, case_path, results, overrides=(), mpi: MPIInfo | None = None,
+                    python: str | None = None, for_cluster: bool = False) -> list[str]:
+    mpi = mpi or detect_mpi()
+    python = python or sys.executable
+    counts = rank_counts(case)
+    flags = []
+    if mpi.flavour == "openmpi":
+        if not for_cluster and hasattr(os, "geteuid") and os.geteuid() == 0:
+            flags.append("--allow-run-as-root")
+        if not for_cluster and sum(counts.values()) > available_cores():
+            flags.append("--oversubscribe")
+        for name, value in THREAD_VARIABLES.items():
+            flags += ["-x", f"{name}={value}"]
+    elif mpi.flavour == "mpich":
+        for name, value in THREAD_VARIABLES.items():
+            flags += ["-genv", name, value]
+    args = participant_args(case_path, results, overrides)
+    cmd = [mpi.executable if not for_cluster else "mpiexec", *flags]
+    for i, (role, module) in enumerate((("coupler", "coupler"), ("fluid", "fluid_solver"),
+                                        ("structure", "structure_solver"))):
+        if i:
+            cmd.append(":")
+        cmd += ["-n", str(counts[role]), python, "-m", module, *args]
+    return cmd
+
+
+def srun_multiprog(case, case_path, results, overrides=(), python: str | None = None) -> tuple[str, str]:
+    """(the srun command, the --multi-prog configuration file's text)."""
+    python = python or sys.executable
+    counts = rank_counts(case)
+    args = " ".join(shlex.quote(a) for a in participant_args(case_path, results, overrides))
+    nf, ns = counts["fluid"], counts["structure"]
+    rng = lambda a, b: str(a) if a == b else f"{a}-{b}"  # noqa: E731
+    conf = (f"0 {python} -m coupler {args}\n"
+            f"{rng(1, nf)} {python} -m fluid_solver {args}\n"
+            f"{rng(nf + 1, nf + ns)} {python} -m structure_solver {args}\n")
+    total = 1 + nf + ns
+    command = (f"OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 srun --ntasks={total} --cpus-per-task=1 "
+               f"--multi-prog fsi-multiprog.conf")
+    return command, conf
+
+
+class _Stream:
+    """Prints the MPI job's output: progress lines redrawn in place on a terminal, Open MPI's repeated
+    failure banners dropped."""
+
+    def __init__(self, out=None):
+        self.out = out or sys.stdout
+        self.tty = self.out.isatty()
+        self.progress_shown = False
+        self.block: list[str] | None = None
+        self.failed_at = None
+
+    def _emit(self, line: str) -> None:
+        if self.tty and line.startswith(PROGRESS_PREFIX):
+            self.out.write("\r\033[K" + line[len(PROGRESS_PREFIX):].strip())
+            self.out.flush()
+            self.progress_shown = True
+            return
+        if self.progress_shown:
+            self.out.write("\n")
+            self.progress_shown = False
+        self.out.write(line + "\n")
+        self.out.flush()
+
+    def feed(self, line: str) -> None:
+        line = line.rstrip("\n")
+        if line.startswith("fsi: run failed"):
+            self.failed_at = time.monotonic()
+        if set(line) == {"-"} and len(line) > 20:           # Open MPI banner delimiter
+            if self.block is None:
+                self.block = []
+                return
+            block, self.block = self.block, None
+            if not any(n in b for b in block for n in OPENMPI_NOISE):
+                for b in ["-" * 74, *block, "-" * 74]:
+                    self._emit(b)
+            return
+        if self.block is not None:
+            self.block.append(line)
+            return
+        self._emit(line)
+
+    def close(self) -> None:
+        if self.block:
+            for b in self.block:
+                self._emit(b)
+        if self.progress_shown:
+            self.out.write("\n")
+            self.out.flush()
+
+
+def run_mpmd(cmd: list[str], stop_timeout_s: float, env_extra: dict | None = None) -> tuple[int, list[str]]:
+    """Run the MPI job, stream its output, make sure it ends. Returns (exit code, last output lines)."""
+    env = dict(os.environ)
+    env.update(THREAD_VARIABLES)
+    env.update(env_extra or {})
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, bufsize=1,
+                            env=env, start_new_session=True)
+    stream = _Stream()
+    tail: list[str] = []
+
+    def reader():
+        for line in proc.stdout:
+            tail.append(line.rstrip("\n"))
+            del tail[:-40]
+            stream.feed(line)
+
+    thread = threading.Thread(target=reader, daemon=True)
+    thread.start()
+    try:
+        while proc.poll() is None:
+            # After the coupler declared failure, the job must end within its stop timeout: enforce it.
+            if stream.failed_at is not None and time.monotonic() - stream.failed_at > stop_timeout_s + 10:
+                _kill(proc)
+                tail.append("fsi: the MPI job did not end after the failure; killed it")
+                break
+            time.sleep(0.1)
+    except KeyboardInterrupt:
+        _kill(proc, signal.SIGINT)
+        tail.append("fsi: interrupted")
+    proc.wait()
+    thread.join(timeout=5)
+    stream.close()
+    return proc.returncode, tail
+
+
+def _kill(proc, first=signal.SIGTERM):
+    try:
+        os.killpg(proc.pid, first)
+        for _ in range(50):
+            if proc.poll() is not None:
+                return
+            time.sleep(0.1)
+        os.killpg(proc.pid, signal.SIGKILL)
+    except ProcessLookupError:
+        pass
+
+
+def describe_abnormal_end(tail: list[str]) -> str:
+    """What Open MPI/MPICH said about a process that died without the coupler knowing (signal, exit)."""
+    for line in tail:
+        if re.search(r"exited on signal|killed|Segmentation|BAD TERMINATION|noticed that process", line):
+            return line.strip()
+    return tail[-1].strip() if tail else "no output"
+
+
+def ensure_run_ended_cleanly(results: Path, code: int, tail: list[str]) -> None:
+    """If the job died without the coupler writing a final summary, write it now."""
+    import json
+
+    from coupler.runner import write_json_atomic
+
+    summary_path = results / "summary.json"
+    if not summary_path.exists():
+        return
+    summary = json.loads(summary_path.read_text())
+    if summary.get("status") == "running":
+        summary["status"] = "failed"
+        summary["error"] = f"MPI job ended with exit code {code} before the coupler finished: " \
+                           f"{describe_abnormal_end(tail)}"
+        write_json_atomic(summary_path, summary)

@@ -1,0 +1,151 @@
+"""Real MPMD runs (coupler + fluid + structure processes under mpiexec) of the oscillator on a heavy
+lumped added mass, explicit instability against its theory, and failure handling."""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import time
+
+import h5py
+import numpy as np
+import pytest
+
+from coupler import launcher
+from coupler.case import load_case
+from tests.conftest import OSCILLATOR_CASE, REPO, run_fsi
+
+pytestmark = pytest.mark.mpi
+
+M, K, M_A = 7.3, 2900.0, 21.9          # m_a = 3 m
+F_EXACT = np.sqrt(K / (M + M_A)) / (2 * np.pi)
+
+
+def zero_crossing_frequency(t, x):
+    up = np.flatnonzero((x[:-1] < 0) & (x[1:] >= 0))
+    tc = t[up] - x[up] * (t[up + 1] - t[up]) / (x[up + 1] - x[up])
+    return 1.0 / np.diff(tc).mean()
+
+
+def run_case(write_case, tmp_path, *overrides, env=None, timeout=120):
+    path = write_case(OSCILLATOR_CASE)
+    out = tmp_path / "results"
+    args = ["run", path, "--output", out]
+    for o in overrides:
+        args += ["--set", o]
+    t0 = time.monotonic()
+    proc = run_fsi(*args, cwd=tmp_path, env=env, timeout=timeout)
+    return proc, out, time.monotonic() - t0
+
+
+@pytest.mark.parametrize("method", ["aitken", "iqn-ils"])
+def test_implicit_oscillator_on_added_mass(write_case, tmp_path, method):
+    proc, out, _ = run_case(write_case, tmp_path, "time.end=5.0", f"coupling.acceleration.method={method}")
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "completed" and summary["steps"] == 1000
+    assert summary["ranks"] == {"coupler": 1, "fluid": 1, "structure": 1}
+    with h5py.File(out / "history.h5") as h:
+        t, x = h["time"][:], h["probes/body/displacement"][:, 0]
+        assert h["coupling/iterations"].shape == (1000,)
+        assert h["interface/force_total"].shape == (1000, 3)
+    f = zero_crossing_frequency(t, x)
+    # Discretisation error at dt = T/126: Newmark period error (w dt)^2/12 = 0.02 %, BDF2 velocity
+    # differencing in the fluid (h w)^2/3 on the added-mass share = 0.06 %: 0.2 % bounds both.
+    assert abs(f - F_EXACT) / F_EXACT < 2e-3, (f, F_EXACT)
+    mean = summary["coupling"]["iterations_mean"]
+    # measured: Aitken 4.35, IQN-ILS 3.00 (relative limits 1e-7 force, 1e-8 displacement/velocity)
+    assert mean <= (5.0 if method == "aitken" else 3.5), mean
+    (tmp_path / f"mean_{method}").write_text(str(mean))
+    assert (out / "case.yaml").exists() and (out / "log.txt").read_text().count("it ") > 1000
+
+
+def explicit_growth_theory(dt):
+    """Spectral radius of the explicit (one iteration) scheme of this case, derived by hand here:
+    state (x_n, v_n, a_n, x_{n-1}, v_{n-1}, u_n, u_{n-1}), u = velocities the fluid was sent;
+    predictor x_p = 2x_n - x_{n-1}; fluid BDF2 a_f = (3u_p - 4u_n + u_{n-1})/(2dt), F = -m_a a_f;
+    structure average-acceleration Newmark."""
+    def step(s):
+        x, v, a, x1, v1, u, u1 = s
+        xp, vp = 2 * x - x1, 2 * v - v1
+        force = -M_A * (3 * vp - 4 * u + u1) / (2 * dt)
+        x_pred = x + dt * v + 0.25 * dt * dt * a
+        a_new = (force - K * x_pred) / (M + 0.25 * dt * dt * K)
+        return np.array([x_pred + 0.25 * dt * dt * a_new, v + 0.5 * dt * (a + a_new), a_new, x, v, vp, u])
+
+    A = np.column_stack([step(e) for e in np.eye(7)])
+    return max(abs(np.linalg.eigvals(A)))
+
+
+def test_explicit_coupling_grows_as_theory_says(write_case, tmp_path):
+    rho = explicit_growth_theory(0.005)
+    assert rho > 1.1                                    # m_a/m = 3: unstable whatever the step
+    proc, out, _ = run_case(write_case, tmp_path, "coupling.scheme=explicit", "time.end=0.4")
+    assert proc.returncode == 0, proc.stderr
+    with h5py.File(out / "history.h5") as h:
+        x = h["probes/body/displacement"][:, 0]
+    envelope = np.maximum.accumulate(np.abs(x))
+    growth = np.exp(np.polyfit(np.arange(40, 80), np.log(envelope[40:80]), 1)[0])
+    assert growth == pytest.approx(rho, rel=0.02), (growth, rho)
+
+
+def test_explicit_coupling_fails_cleanly(write_case, tmp_path):
+    proc, out, elapsed = run_case(write_case, tmp_path, "coupling.scheme=explicit", "time.end=5.0")
+    assert proc.returncode == 1
+    assert "not finite" in proc.stderr and "Traceback" not in proc.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "failed" and "not finite" in summary["error"]
+    with h5py.File(out / "history.h5") as h:
+        assert h["time"].shape[0] == summary["steps"] > 100
+
+
+@pytest.mark.parametrize("fault, expect", [("structure:0:20:raise", "structure rank 0"),
+                                           ("fluid:0:20:raise", "fluid rank 0"),
+                                           ("fluid:0:20:nan", "not finite")])
+def test_participant_failure_stops_everyone(write_case, tmp_path, fault, expect):
+    proc, out, elapsed = run_case(write_case, tmp_path, "time.end=1.0", env={"FSI_INJECT_FAULT": fault})
+    assert proc.returncode == 1
+    assert elapsed < 10.0 + 3.0, elapsed          # 10 s for the processes; ~3 s for interpreter start-up
+    assert expect in proc.stderr and "Traceback" not in proc.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "failed" and expect in summary["error"]
+    with h5py.File(out / "history.h5") as h:
+        assert h["time"].shape[0] == 19 == summary["steps"]      # every completed step is kept
+        assert np.allclose(h["time"][:], 0.005 * np.arange(1, 20))
+
+
+def _mpmd(case_path, out, replace_structure=None, drop_structure=False):
+    case = load_case(case_path)
+    cmd = launcher.mpiexec_command(case, case_path, out, ["coupling.startup_timeout_s=3"])
+    cut = len(cmd) - cmd[::-1].index(":") - 1
+    if drop_structure:
+        cmd = cmd[:cut]
+    elif replace_structure:
+        cmd = cmd[:cut + 3] + replace_structure
+    return cmd
+
+
+def test_participant_that_never_starts_is_reported(write_case, tmp_path):
+    cmd = _mpmd(write_case(OSCILLATOR_CASE), tmp_path / "r",
+                replace_structure=[sys.executable, "-c", "import time; time.sleep(60)"])
+    t0 = time.monotonic()
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=60, cwd=REPO)
+    assert proc.returncode != 0
+    assert time.monotonic() - t0 < 20
+    assert "not every process of the MPI job started within 3 s" in proc.stderr
+
+
+def test_missing_role_is_reported(write_case, tmp_path):
+    cmd = _mpmd(write_case(OSCILLATOR_CASE), tmp_path / "r", drop_structure=True)
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=60, cwd=REPO)
+    assert proc.returncode != 0
+    assert "has no structure process" in proc.stderr
+
+
+def test_launch_prints_both_forms(write_case, tmp_path):
+    proc = run_fsi("launch", write_case(OSCILLATOR_CASE), "--set", "time.end=1")
+    assert proc.returncode == 0
+    text = proc.stdout
+    assert "-m coupler" in text and "-m fluid_solver" in text and "-m structure_solver" in text
+    assert "srun --ntasks=3" in text and "--multi-prog" in text and "--set time.end=1" in text
+    assert "--allow-run-as-root" not in text          # cluster form: no local-only flags
