@@ -10,7 +10,8 @@ ends: state.f at t0, f1 at t0 + dt.
   dissipates the poorly resolved high modes (rho_inf = 1: no dissipation).
 * `ModalRKF45` — the seed paper's choice: u = q_static + Phi eta with the lowest modes Phi (mass normalised),
   eta'' + (gamma + beta omega^2) eta' + omega^2 eta = Phi^T (f - W) as a first-order state space integrated by
-  Runge-Kutta-Fehlberg 4(5) with local error control.
+  Runge-Kutta-Fehlberg 4(5) with local error control (error of the modal displacements and velocities relative
+  to their largest component; the 5th-order solution is kept).
 
 The implicit schemes factorise their effective stiffness once per distinct dt (scipy splu) and reuse it for
 every iteration and step with that dt.
@@ -123,10 +124,10 @@ class ModalRKF45:
     so the static state itself is exact, not truncated)."""
 
     def __init__(self, M, K, static_load, static_displacement, n_modes: int, rayleigh=(0.0, 0.0),
-                 rtol: float = 1e-8, atol: float = 1e-12, modes=None):
+                 rtol: float = 1e-6, atol: float = 1e-12, modes=None):
         self.M = M.tocsr()
         self.modes = modes if modes is not None else natural_modes(K, M, n_modes)
-        self.phi = self.modes.shapes
+        self.phi = np.ascontiguousarray(self.modes.shapes)
         self.omega2 = self.modes.omega ** 2
         self.damp = rayleigh[0] + rayleigh[1] * self.omega2          # 2 zeta omega per mode [1/s]
         self.W = np.asarray(static_load, float)
@@ -166,8 +167,11 @@ class ModalRKF45:
                 stages[i] = rhs(tau + _C[i] * h, y + h * np.dot(_A[i], stages[:i]))
             y5 = y + h * (_B5 @ stages)
             err = h * ((_B5 - _B4) @ stages)
-            scale = self.atol + self.rtol * np.maximum(np.abs(y), np.abs(y5))
-            ratio = float(np.max(np.abs(err) / scale))
+            # error relative to the largest modal displacement / velocity (not per mode: the many modes with
+            # near-zero amplitude would otherwise force absurdly small substeps to resolve noise)
+            scale_d = self.atol + self.rtol * max(np.abs(y[:k]).max(), np.abs(y5[:k]).max())
+            scale_v = self.atol + self.rtol * max(np.abs(y[k:]).max(), np.abs(y5[k:]).max())
+            ratio = max(float(np.abs(err[:k]).max()) / scale_d, float(np.abs(err[k:]).max()) / scale_v)
             if ratio <= 1.0:
                 tau += h
                 y = y5
@@ -186,6 +190,6 @@ def make_integrator(beam, name: str, options: dict | None = None):
         return GeneralizedAlpha(beam.M, beam.C, beam.K, options.get("spectral_radius", 0.9))
     if name == "modal_rkf45":
         return ModalRKF45(beam.M, beam.K, beam.W, beam.static_displacement, options.get("modes", 30),
-                          beam.rayleigh, options.get("relative_tolerance", 1e-8),
+                          beam.rayleigh, options.get("relative_tolerance", 1e-6),
                           options.get("absolute_tolerance", 1e-12))
     raise ValueError(f"unknown integrator {name!r}")

@@ -103,8 +103,8 @@ class TimoshenkoStructure(StructureSolver):
                   {"displacement": u[:, :3].copy(), "rotation": u[:, 3:].copy(), "velocity": v[:, :3].copy()})
 
     def finalize(self, status: str) -> dict:
-        return {"structure": {"nodes": int(self.beam.n_nodes), "elements": int(self.beam.elements.shape[0]),
-                              "integrator": self.config["integrator"], "steps": self._steps}}
+        return {"nodes": int(self.beam.n_nodes), "elements": int(self.beam.elements.shape[0]),
+                "integrator": self.config["integrator"], "steps": self._steps}
 
 
 def build(context: SolverContext) -> TimoshenkoStructure:

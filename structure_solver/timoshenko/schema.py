@@ -151,8 +151,9 @@ SCHEMA = {
             "properties": {
                 "modes": {"type": "integer", "minimum": 1, "default": 30,
                           "description": "number of lowest modes kept in the modal state space [-]"},
-                "relative_tolerance": {"type": "number", "exclusiveMinimum": 0, "default": 1.0e-8,
-                                       "description": "RKF45 local error tolerance, relative [-]"},
+                "relative_tolerance": {"type": "number", "exclusiveMinimum": 0, "default": 1.0e-6,
+                                       "description": "RKF45 local error tolerance per substep, relative to the largest "
+                                                      "modal coordinate [-]"},
                 "absolute_tolerance": {"type": "number", "exclusiveMinimum": 0, "default": 1.0e-12,
                                        "description": "RKF45 local error tolerance on modal coordinates "
                                                       "[sqrt(kg) m]"}}},
