@@ -15,7 +15,7 @@ import numpy as np
 from .forcing import ForcingResult, multi_direct_forcing
 from .grid import StaggeredBox
 from .kernels import get_kernel
-from .kinematics import surface_motion
+from .kinematics import surface_motion, surface_normals
 from .loads import immersed_boundary_loads, internal_fluid_inertia
 from .operators import BoxOperators
 
@@ -24,10 +24,12 @@ class ImmersedBody:
     """surface: `Surface`; interface: InterfaceDescription; box: the `StaggeredBox` of this rank;
     kernel: "roma3" | "peskin4"; forcing_iterations: N_f; comm: the fluid communicator (None = serial);
     layout: "box" (face arrays of the whole box, grid convention) or "owned" (only the faces this rank owns,
-    as stored in the Navier-Stokes solver's PETSc vectors), see BoxOperators.build."""
+    as stored in the Navier-Stokes solver's PETSc vectors), see BoxOperators.build;
+    constraint: "no_slip" (force all velocity components, the standard IB) or "no_penetration" (force only
+    the normal component: free slip, for the inviscid, high-Stokes-number limit)."""
 
     def __init__(self, interface, surface, box: StaggeredBox, kernel="roma3", forcing_iterations: int = 3,
-                 comm=None, layout: str = "box"):
+                 comm=None, layout: str = "box", constraint: str = "no_slip"):
         self.interface = interface
         self.surface = surface
         self.box = box
@@ -35,6 +37,10 @@ class ImmersedBody:
         self.forcing_iterations = int(forcing_iterations)
         self.comm = comm
         self.layout = layout
+        if constraint not in ("no_slip", "no_penetration"):
+            raise ValueError(f"unknown immersed-boundary constraint {constraint!r} (no_slip | no_penetration)")
+        self.constraint = constraint
+        self.normals = None
         self.positions = None
         self.velocities = None
         self.operators: BoxOperators | None = None
@@ -55,6 +61,8 @@ class ImmersedBody:
         """Place the points for node kinematics (n, 12); rebuild J and S only if a point moved."""
         positions, velocities = surface_motion(self.surface, self.interface, kinematics)
         self.velocities = velocities
+        if self.constraint == "no_penetration":
+            self.normals = surface_normals(self.surface, self.interface, kinematics)
         if self.operators is None or not np.array_equal(positions, self.positions):
             self.positions = positions
             self.operators = BoxOperators.build(self.box, positions, self.surface.area, self.kernel, self.layout)
@@ -66,7 +74,8 @@ class ImmersedBody:
         if self.operators is None:
             raise RuntimeError("ImmersedBody.move(kinematics) must be called before force()")
         self.last_result = multi_direct_forcing(velocities, dt, self.operators, self.velocities,
-                                                self.forcing_iterations, comm=self.comm, weights=self.inside)
+                                                self.forcing_iterations, comm=self.comm, weights=self.inside,
+                                                normals=self.normals)
         return self.last_result
 
     def loads(self, density: float, kinematics_old: np.ndarray, kinematics_new: np.ndarray, dt: float) -> np.ndarray:

@@ -34,7 +34,7 @@ class ForcingResult:
     velocities: list
     force_density: list
     lagrangian_force: np.ndarray
-    slip: list = field(default_factory=list)
+    slip: list = field(default_factory=list)      # of the constrained components only
 
 
 def _interpolate(operators: BoxOperators, velocities, comm) -> np.ndarray:
@@ -47,11 +47,14 @@ def _interpolate(operators: BoxOperators, velocities, comm) -> np.ndarray:
 
 
 def multi_direct_forcing(velocities, dt: float, operators: BoxOperators, target_velocity: np.ndarray,
-                         iterations: int = 3, comm=None, weights: np.ndarray | None = None) -> ForcingResult:
+                         iterations: int = 3, comm=None, weights: np.ndarray | None = None,
+                         normals: np.ndarray | None = None) -> ForcingResult:
     """Apply `iterations` rounds of direct forcing (see module docstring); does not modify its inputs.
 
     weights: optional (m,) mask/weights of the points that take part (e.g. 0 for points outside the
         domain); default all ones.
+    normals: optional (m, 3) unit normals: force only the normal velocity (no-penetration, free slip),
+        F_L = n n.(U_body - U_L) / dt; default: all components (no slip).
     """
     if iterations < 1:
         raise ValueError("forcing_iterations must be at least 1")
@@ -67,11 +70,17 @@ def multi_direct_forcing(velocities, dt: float, operators: BoxOperators, target_
     density = [np.zeros(shapes[d]) for d in range(3)]
     lagrangian = np.zeros_like(target)
     slip = []
+
+    def constrained(deficit):
+        if normals is not None:
+            deficit = normals * np.sum(normals * deficit, axis=1)[:, None]
+        if weights is not None:
+            deficit = deficit * np.asarray(weights)[:, None]
+        return deficit
+
     interpolated = _interpolate(operators, corrected, comm)
     for _ in range(iterations):
-        deficit = target - interpolated
-        if weights is not None:
-            deficit *= np.asarray(weights)[:, None]
+        deficit = constrained(target - interpolated)
         slip.append(float(np.max(np.abs(deficit))) if deficit.size else 0.0)
         increment = deficit / dt
         lagrangian += increment
@@ -80,8 +89,6 @@ def multi_direct_forcing(velocities, dt: float, operators: BoxOperators, target_
             density[d] += spread[d]
             corrected[d] += dt * spread[d]
         interpolated = _interpolate(operators, corrected, comm)
-    final = target - interpolated
-    if weights is not None:
-        final *= np.asarray(weights)[:, None]
+    final = constrained(target - interpolated)
     slip.append(float(np.max(np.abs(final))) if final.size else 0.0)
     return ForcingResult(corrected, density, lagrangian, slip)

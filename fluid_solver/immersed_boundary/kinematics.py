@@ -53,3 +53,13 @@ def surface_motion(surface, interface, kinematics: np.ndarray) -> tuple[np.ndarr
     positions = centre + along[:, KINEMATICS_FIELDS["displacement"]] + arm
     velocities = along[:, KINEMATICS_FIELDS["velocity"]] + np.cross(along[:, KINEMATICS_FIELDS["angular_velocity"]], arm)
     return positions, velocities
+
+
+def surface_normals(surface, interface, kinematics: np.ndarray) -> np.ndarray:
+    """(m, 3) outward unit normals of the points in the deformed configuration (rotated with the section)."""
+    kinematics = np.asarray(kinematics, dtype=np.float64).reshape(-1, 12)
+    elements = np.asarray(interface.elements, dtype=np.int64).reshape(-1, 2)
+    rotation = KINEMATICS_FIELDS["rotation"]
+    theta = ((1.0 - surface.xi)[:, None] * kinematics[elements[surface.element, 0], rotation]
+             + surface.xi[:, None] * kinematics[elements[surface.element, 1], rotation])
+    return rotate(theta, surface.normal)

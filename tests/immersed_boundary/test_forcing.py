@@ -70,3 +70,23 @@ def test_immersed_body_rebuilds_operators_only_when_points_move():
     assert body.operator_builds == 2
     result = body.force([np.zeros(box.face_shape(d)) for d in range(3)], DT)
     assert len(result.slip) == 5 and result.slip[-1] < result.slip[0]
+
+
+def test_no_penetration_forces_only_the_normal_velocity():
+    """Free-slip forcing: every Lagrangian force is parallel to its normal and the normal slip decreases
+    with N_f like the full forcing does; the tangential slip is left alone."""
+    box, interface, surface, kinematics, ops = moving_cylinder("roma3")
+    from fluid_solver.immersed_boundary.kinematics import surface_normals
+    normals = surface_normals(surface, interface, kinematics)
+    np.testing.assert_allclose(np.linalg.norm(normals, axis=1), 1.0, rtol=1e-12)
+    target = np.repeat(kinematics[:1, 6:9], surface.n_points, axis=0)
+    rest = [np.zeros(box.face_shape(d)) for d in range(3)]
+    slips = []
+    for iterations in (1, 4, 16):
+        result = multi_direct_forcing(rest, DT, ops, target, iterations, normals=normals)
+        tangential = result.lagrangian_force - normals * np.sum(result.lagrangian_force * normals, axis=1)[:, None]
+        assert np.max(np.abs(tangential)) < 1e-12 * np.max(np.abs(result.lagrangian_force))
+        deficit = target - ops.interpolate(result.velocities)
+        slips.append(np.max(np.abs(np.sum(deficit * normals, axis=1))))
+    assert slips[0] > slips[1] > slips[2]
+    assert slips[2] < 0.01 * np.linalg.norm(kinematics[0, 6:9])
