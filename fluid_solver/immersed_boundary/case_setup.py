@@ -1,0 +1,93 @@
+"""From a case's `fluid` section to an immersed body: the keys of `fluid.immersed_boundary`, the surface
+spacing, and the surface itself (used by the Navier-Stokes participant and by `fsi surface CASE -o X.stl`).
+
+Keys (all optional; `IMMERSED_BOUNDARY_PROPERTIES` is the JSON-schema fragment for the fluid schema):
+  surface            "generated" (tube around the beam) or an STL path relative to the case file
+  forcing_iterations N_f of multi-direct forcing
+  kernel             "roma3" | "peskin4"
+  retraction         Breugem's inward retraction of the points, in finest-level grid spacings (0.3)
+  spacing            Lagrangian point spacing, in finest-level grid spacings (1.0)
+  constraint         "no_slip" | "no_penetration" (free slip: force the normal velocity only)
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+IMMERSED_BOUNDARY_PROPERTIES = {
+    "surface": {"type": "string", "default": "generated",
+                "description": "'generated' from the beam's cross-sections, or an STL file [m] (relative to the case)"},
+    "forcing_iterations": {"type": "integer", "minimum": 1, "default": 3,
+                           "description": "multi-direct-forcing iterations per time step"},
+    "kernel": {"enum": ["roma3", "peskin4"], "default": "roma3", "description": "regularised delta"},
+    "retraction": {"type": "number", "minimum": 0.0, "default": 0.3,
+                   "description": "Breugem's inward retraction of the Lagrangian points, in grid spacings h "
+                                  "of the finest level (0 = points on the surface)"},
+    "spacing": {"type": "number", "exclusiveMinimum": 0.0, "default": 1.0,
+                "description": "distance between Lagrangian points, in grid spacings h of the finest level"},
+    "constraint": {"enum": ["no_slip", "no_penetration"], "default": "no_slip",
+                   "description": "no_slip: force all velocity components; no_penetration: only the normal one"},
+}
+
+_DEFAULTS = {key: spec["default"] for key, spec in IMMERSED_BOUNDARY_PROPERTIES.items()}
+
+
+def immersed_boundary_config(fluid: dict) -> dict:
+    """The `immersed_boundary` keys of a fluid section with defaults filled in."""
+    config = dict(_DEFAULTS)
+    config.update(fluid.get("immersed_boundary") or {})
+    unknown = set(config) - set(_DEFAULTS)
+    if unknown:
+        raise ValueError(f"unknown immersed_boundary keys {sorted(unknown)}")
+    return config
+
+
+def finest_spacing(fluid: dict) -> float:
+    """Grid spacing h [m] of the finest level: the smallest base spacing / 2^levels (refinement ratio 2),
+    the level that surrounds the body."""
+    lower = np.asarray(fluid["domain"]["lower"], dtype=np.float64)
+    upper = np.asarray(fluid["domain"]["upper"], dtype=np.float64)
+    cells = np.asarray(fluid["base_cells"], dtype=np.float64)
+    levels = int((fluid.get("refinement") or {}).get("levels", 0))
+    return float(np.min((upper - lower) / cells) / 2**levels)
+
+
+def periodic_axes(fluid: dict) -> np.ndarray:
+    """(3,) bool: axes whose min face is periodic (the case check makes min and max agree)."""
+    faces = fluid.get("boundaries") or {}
+    out = []
+    for axis in "xyz":
+        face = faces.get(f"{axis}_min", "wall")
+        kind = face.get("type") if isinstance(face, dict) else face
+        out.append(kind == "periodic")
+    return np.array(out)
+
+
+def surface_for_case(fluid: dict, interface, case_dir="."):
+    """The Lagrangian surface a case's fluid would use (`fsi surface CASE -o spool.stl` writes it)."""
+    from .stl import surface_from_stl
+    from .surface import generate_surface
+
+    config = immersed_boundary_config(fluid)
+    h = finest_spacing(fluid)
+    spacing = config["spacing"] * h
+    retraction = config["retraction"] * h
+    if config["surface"] == "generated":
+        return generate_surface(interface, spacing, retraction=retraction, domain_lower=fluid["domain"]["lower"],
+                                domain_upper=fluid["domain"]["upper"], periodic=periodic_axes(fluid))
+    path = Path(config["surface"])
+    if not path.is_absolute():
+        path = Path(case_dir) / path
+    return surface_from_stl(path, interface, spacing=spacing, retraction=retraction)
+
+
+def body_for_case(fluid: dict, interface, box, case_dir=".", comm=None, layout: str = "owned"):
+    """An `ImmersedBody` on this rank's `box` configured by the case (layout "owned" matches solvers that
+    store each face once per rank)."""
+    from .body import ImmersedBody
+
+    config = immersed_boundary_config(fluid)
+    surface = surface_for_case(fluid, interface, case_dir)
+    return ImmersedBody(interface, surface, box, config["kernel"], config["forcing_iterations"], comm=comm,
+                        layout=layout, constraint=config["constraint"])
