@@ -6,7 +6,8 @@ from .forcing import ForcingResult, multi_direct_forcing
 from .grid import StaggeredBox
 from .kernels import KERNELS, Kernel, get_kernel, peskin4, roma3
 from .kinematics import rotate, surface_motion
-from .loads import immersed_boundary_loads, internal_fluid_inertia, point_forces_to_nodes
+from .loads import (immersed_boundary_loads, internal_fluid_inertia, internal_fluid_inertia_from_acceleration,
+                    point_forces_to_nodes)
 from .operators import BoxOperators, interpolation_operator
 from .stl import read_stl, surface_from_stl, write_stl
 from .surface import Surface, generate_surface
@@ -14,6 +15,6 @@ from .surface import Surface, generate_surface
 __all__ = [
     "ImmersedBody", "ForcingResult", "multi_direct_forcing", "StaggeredBox", "KERNELS", "Kernel", "get_kernel",
     "peskin4", "roma3", "rotate", "surface_motion", "immersed_boundary_loads", "internal_fluid_inertia",
-    "point_forces_to_nodes", "BoxOperators", "interpolation_operator", "read_stl", "surface_from_stl",
+    "point_forces_to_nodes", "internal_fluid_inertia_from_acceleration", "BoxOperators", "interpolation_operator", "read_stl", "surface_from_stl",
     "write_stl", "Surface", "generate_surface",
 ]

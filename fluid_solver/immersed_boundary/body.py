@@ -16,7 +16,7 @@ from .forcing import ForcingResult, multi_direct_forcing
 from .grid import StaggeredBox
 from .kernels import get_kernel
 from .kinematics import surface_motion, surface_normals
-from .loads import immersed_boundary_loads, internal_fluid_inertia
+from .loads import immersed_boundary_loads, internal_fluid_inertia, internal_fluid_inertia_from_acceleration
 from .operators import BoxOperators
 
 
@@ -78,11 +78,16 @@ class ImmersedBody:
                                                 normals=self.normals)
         return self.last_result
 
-    def loads(self, density: float, kinematics_old: np.ndarray, kinematics_new: np.ndarray, dt: float) -> np.ndarray:
+    def loads(self, density: float, kinematics_old: np.ndarray, kinematics_new: np.ndarray, dt: float,
+              acceleration: np.ndarray | None = None) -> np.ndarray:
         """(n, 6) force [N] and moment [N m] of the fluid on the beam nodes for the last forcing:
-        -rho sum F_L dV_L mapped to the nodes, plus the internal-fluid inertia correction."""
+        -rho sum F_L dV_L mapped to the nodes, plus the internal-fluid inertia correction, with the node
+        accelerations (n, 6) given, or else (kinematics_new - kinematics_old) / dt."""
         if self.last_result is None:
             raise RuntimeError("no forcing has been applied yet")
         ib = immersed_boundary_loads(self.last_result.lagrangian_force, self.operators.lagrangian_volume,
                                      density, self.positions, self.surface, self.interface, kinematics_new)
+        if acceleration is not None:
+            return ib + internal_fluid_inertia_from_acceleration(self.interface, kinematics_new, acceleration,
+                                                                 density)
         return ib + internal_fluid_inertia(self.interface, kinematics_old, kinematics_new, dt, density)

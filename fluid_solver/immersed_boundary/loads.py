@@ -60,24 +60,35 @@ def immersed_boundary_loads(lagrangian_force: np.ndarray, lagrangian_volume: np.
 
 def internal_fluid_inertia(interface, kinematics_old: np.ndarray, kinematics_new: np.ndarray, dt: float,
                            density: float) -> np.ndarray:
-    """Loads (n, 6) rho d/dt (momentum of the fluid inside the body) [N, N m], see module docstring."""
+    """Loads (n, 6) rho d/dt (momentum of the fluid inside the body) [N, N m], d/dt by the backward
+    difference over the step (see module docstring)."""
+    rate = (np.asarray(kinematics_new, dtype=np.float64) - np.asarray(kinematics_old, dtype=np.float64)) / dt
+    acceleration = np.concatenate([rate[:, KINEMATICS_FIELDS["velocity"]],
+                                   rate[:, KINEMATICS_FIELDS["angular_velocity"]]], axis=1)
+    return internal_fluid_inertia_from_acceleration(interface, kinematics_new, acceleration, density)
+
+
+def internal_fluid_inertia_from_acceleration(interface, kinematics: np.ndarray, acceleration: np.ndarray,
+                                             density: float) -> np.ndarray:
+    """Loads (n, 6) [N, N m] of the internal fluid for node accelerations (n, 6): linear [m/s^2] (0:3) and
+    angular [rad/s^2] (3:6), e.g. from the fluid's own time-difference formula (SBDF2: a0 v^{n+1} + a1 v^n
+    + a2 v^{n-1}), at the node positions of `kinematics` (n, 12)."""
     elements = np.asarray(interface.elements, dtype=np.int64).reshape(-1, 2)
     n = interface.n_nodes
-    nodes = node_positions(interface, kinematics_new)
+    nodes = node_positions(interface, kinematics)
     _, tangent, length, _, _ = element_geometry(nodes, elements)
     d_node = np.asarray(interface.outer_diameters, dtype=np.float64)
     diameter = 0.5 * (d_node[elements[:, 0]] + d_node[elements[:, 1]])
     area = 0.25 * np.pi * diameter**2
-    rate = (np.asarray(kinematics_new) - np.asarray(kinematics_old)) / dt
-    accel = rate[:, KINEMATICS_FIELDS["velocity"]]
-    alpha = rate[:, KINEMATICS_FIELDS["angular_velocity"]]
+    acceleration = np.asarray(acceleration, dtype=np.float64).reshape(n, 6)
+    accel, alpha = acceleration[:, 0:3], acceleration[:, 3:6]
     a, b = elements[:, 0], elements[:, 1]
     mass = density * area * length                                      # internal fluid per element [kg]
     # force density q(xi) = mass/L * (a_a (1 - xi) + a_b xi); node a gets integral (1 - xi) q L dxi
     force_a = mass[:, None] * (accel[a] / 3.0 + accel[b] / 6.0)
     force_b = mass[:, None] * (accel[a] / 6.0 + accel[b] / 3.0)
     # moment about the receiving node: integral (1 - xi) (x(xi) - x_a) x q = L t x mass (a_a + a_b) / 12
-    lever = (length[:, None] * tangent)
+    lever = length[:, None] * tangent
     moment_a = np.cross(lever, mass[:, None] * (accel[a] + accel[b]) / 12.0)
     moment_b = -moment_a
     # rotary inertia of the rigid sections: rho A R^2/4 (I + t t^T) per length, consistent split

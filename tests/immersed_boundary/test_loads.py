@@ -69,3 +69,32 @@ def test_body_loads_are_the_forcing_reaction_plus_internal_inertia():
     inside = rho * np.pi * D**2 / 4 * 0.25 * np.array([0.5, 0, 0]) / dt
     np.testing.assert_allclose(loads[:, :3].sum(axis=0), ib + inside, rtol=1e-12, atol=1e-9)
     assert ib[0] < 0.0 < inside[0]         # the forcing pushes the fluid forward; the fluid pushes back
+
+
+def test_internal_inertia_of_a_non_uniform_acceleration_matches_quadrature(rng):
+    """Random node accelerations on a bent beam: total force and moment about the origin equal the
+    integrals of the linear momentum-rate density rho A a(xi) (2-point Gauss, exact for these quadratic
+    integrands) plus the sections' rotary inertia; round-off tolerance."""
+    from fluid_solver.immersed_boundary import internal_fluid_inertia_from_acceleration
+    D, rho = 0.2, 1025.0
+    beam = polyline_beam([[0, 0, 0], [1.0, 0, 0], [1.0, 0.5, 0.5]], 0.2, D)
+    kin = np.zeros((beam.n_nodes, 12))
+    acc = rng.normal(size=(beam.n_nodes, 6))
+    loads = internal_fluid_inertia_from_acceleration(beam, kin, acc, rho)
+    e = beam.elements
+    xa, xb = beam.coordinates[e[:, 0]], beam.coordinates[e[:, 1]]
+    length = np.linalg.norm(xb - xa, axis=1)
+    t = (xb - xa) / length[:, None]
+    A = np.pi * D**2 / 4
+    force = np.zeros(3)
+    moment = np.zeros(3)
+    for xi in (0.5 - 0.5 / np.sqrt(3), 0.5 + 0.5 / np.sqrt(3)):
+        q = rho * A * ((1 - xi) * acc[e[:, 0], :3] + xi * acc[e[:, 1], :3]) * (0.5 * length)[:, None]
+        force += q.sum(axis=0)
+        moment += np.cross((1 - xi) * xa + xi * xb, q).sum(axis=0)
+    alpha_mean = 0.5 * (acc[e[:, 0], 3:] + acc[e[:, 1], 3:])
+    rotary = rho * A * (D / 4) ** 2 * length[:, None] * (alpha_mean + np.sum(alpha_mean * t, axis=1)[:, None] * t)
+    moment += rotary.sum(axis=0)
+    np.testing.assert_allclose(loads[:, :3].sum(axis=0), force, rtol=1e-12, atol=1e-10)
+    np.testing.assert_allclose((np.cross(beam.coordinates, loads[:, :3]) + loads[:, 3:]).sum(axis=0), moment,
+                               rtol=1e-12, atol=1e-10)
