@@ -1,0 +1,223 @@
+"""Parametric modal identification of a free response: candidates from ERA (or LSCE), stabilisation,
+then maximum-likelihood refinement with statistical pruning.
+
+Why this chain (measured with benchmarks/record_length.py, see docs/postprocess.md): ERA and LSCE both
+find the poles of a short multi-channel record, but their raw estimates are biased by noise and model
+order; the variable-projection refinement of `refine.py` removes that and supplies standard
+uncertainties. ERA's SVD truncation makes the candidate set cleaner than LSCE's polynomial roots.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import stats
+
+from .era import era_poles
+from .lsce import lsce_poles
+from .refine import DAMPING_BOUNDS, ModalFit, basis, refine, significance_threshold
+from .signals import dominant_band_hz, lag_stride
+from .stabilisation import select_candidates
+
+METHODS = {"era": era_poles, "lsce": lsce_poles}
+DIRECTIONS = ("x", "y", "z")
+#: two modes closer than this many combined standard uncertainties are not separated by the data
+SEPARATION_SIGMAS = 3.0
+#: above this |correlation| between two modes' parameters the data barely tells them apart
+CORRELATION_LIMIT = 0.95
+
+
+@dataclass
+class IdentifiedMode:
+    frequency_hz: float
+    damping_ratio: float
+    frequency_std_hz: float
+    damping_ratio_std: float
+    stability: float
+    significance: float
+    amplitude: dict            # direction/channel name -> amplitude at the segment start [channel units]
+    direction: str             # channel with the largest amplitude
+    confidence: str = "high"   # high | medium | low (rules in `_confidence`)
+    separated: bool = True
+    below_fft_bin: bool = False    # a neighbour is closer than 1/T: an FFT of this record merges them
+    warnings: list = field(default_factory=list)
+
+    def as_dict(self) -> dict:
+        return {"frequency_hz": self.frequency_hz, "damping_ratio": self.damping_ratio,
+                "frequency_std_hz": self.frequency_std_hz, "damping_ratio_std": self.damping_ratio_std,
+                "confidence": self.confidence, "stability": self.stability,
+                "significance_chi2": self.significance, "direction": self.direction,
+                "amplitude": self.amplitude, "separated": self.separated,
+                "closer_than_fft_bin": self.below_fft_bin, "warnings": list(self.warnings)}
+
+
+@dataclass
+class Identification:
+    modes: list
+    method: str
+    band_hz: float
+    segment_start_s: float
+    segment_length_s: float
+    sampling_interval_s: float
+    model_order: int
+    offset: np.ndarray
+    fit: ModalFit | None
+    warnings: list = field(default_factory=list)
+
+
+def _confidence(mode: IdentifiedMode) -> str:
+    """From the standard uncertainties of the maximum-likelihood fit:
+    high: 1σ better than 0.1 % in f and 10 % in ζ, and separated from its neighbours;
+    low: not separated, or ζ uncertain by more than 30 %, or f by more than 1 %;
+    medium otherwise. (`stability`, the share of ERA/LSCE model orders that found the pole, is reported
+    beside it but not used: modes resolved by the split test are never seen by ERA.)"""
+    rel_f = mode.frequency_std_hz / mode.frequency_hz
+    rel_z = mode.damping_ratio_std / mode.damping_ratio
+    if not mode.separated or rel_z > 0.3 or rel_f > 0.01:
+        return "low"
+    if rel_f < 1e-3 and rel_z < 0.1:
+        return "high"
+    return "medium"
+
+
+def _fit_and_prune(values, dt_s, freq, zeta, band_hz, passes=1):
+    """Refine, drop the modes that are noise (χ² below the false-alarm level), sit at a bound, left the
+    band or duplicate a neighbour (two candidates converged onto one mode); refit until none is dropped."""
+    threshold = significance_threshold(values.shape[1])
+    fit = None
+    for _ in range(max(1, freq.size)):
+        if freq.size == 0:
+            return None, freq, zeta
+        fit = refine(values, dt_s, freq, zeta, band_hz, passes=passes)
+        f, z = fit.frequency_hz, fit.damping_ratio
+        drop = (fit.significance < threshold) | (z >= 0.99 * DAMPING_BOUNDS[1]) | (f > band_hz)
+        sigma = np.hypot(fit.frequency_std_hz[1:], fit.frequency_std_hz[:-1])
+        for i in np.flatnonzero(np.diff(f) < np.maximum(1e-6 * f[1:], 0.5 * sigma)):
+            drop[i if fit.significance[i] < fit.significance[i + 1] else i + 1] = True
+        if not drop.any():
+            return fit, f, z
+        freq, zeta = f[~drop], z[~drop]
+    return fit, fit.frequency_hz, fit.damping_ratio
+
+
+def _candidates(values, dt_s, band_hz, method, stride, max_order):
+    scale = values.std(axis=0)
+    data = values / np.where(scale > 0.0, scale, 1.0)
+    usable = (values.shape[0] - stride) // (2 * stride) * values.shape[1]   # Hankel rows available
+    top = int(min(max_order, 2 * (usable // 2)))
+    poles = METHODS[method](data, dt_s, range(4, top + 1, 2), stride)
+    return select_candidates(poles, band_hz, min_hz=0.5 / (values.shape[0] * dt_s))
+
+
+def _ssr(fit_values, dt_s, freq, zeta):
+    """Residual sum of squares of each channel, after the linear amplitudes are fitted."""
+    cols = basis(np.concatenate([freq, zeta]), dt_s * np.arange(fit_values.shape[0]))
+    coef, *_ = np.linalg.lstsq(cols, fit_values, rcond=None)
+    return np.sum((fit_values - cols @ coef) ** 2, axis=0)
+
+
+def _split_modes(raw, dt_s, fit, freq, zeta, band_hz):
+    """Test every mode for being an unresolved pair: split it into two a quarter of an FFT bin apart,
+    refit, and keep the split when both halves are significant and the likelihood-ratio test
+    (ΔSSR/σ² over the 2 + 2m added parameters, false-alarm 1e-6) accepts it.
+
+    The candidate stage (ERA/LSCE) returns one pole for two modes much closer than 1/T; this is the step
+    that resolves pairs like the seed's 2.21/2.23 Hz from a 5 s record.
+    """
+    if fit is None:
+        return fit, freq, zeta
+    n, m = raw.shape
+    length_s = n * dt_s
+    threshold = float(stats.chi2.isf(1e-6, 2 + 2 * m))
+    delta = 0.25 / length_s
+    tested: list = []      # frequencies already tried (modes move a little at every refit)
+    while True:
+        untested = [i for i in range(freq.size) if not any(abs(freq[i] - v) < 0.2 * delta for v in tested)]
+        if not untested:
+            return fit, freq, zeta
+        i = untested[0]
+        tested.append(freq[i])
+        ssr_before = _ssr(raw, dt_s, freq, zeta)
+        noise2 = ssr_before / max(1, n - 2 * freq.size - 1)
+        trial_f = np.concatenate([np.delete(freq, i), [freq[i] - delta, freq[i] + delta]])
+        trial_z = np.concatenate([np.delete(zeta, i), [zeta[i], zeta[i]]])
+        new_fit, f2, z2 = _fit_and_prune(raw, dt_s, trial_f, trial_z, band_hz)
+        if new_fit is None or f2.size <= freq.size:
+            continue
+        gain = float(np.sum((ssr_before - _ssr(raw, dt_s, f2, z2)) / noise2))
+        if gain > threshold:
+            fit, freq, zeta = new_fit, f2, z2
+            tested = [v for v in tested if np.min(np.abs(freq - v)) < 0.2 * delta]
+            tested.extend(freq[np.abs(freq - tested[-1]) < 2 * delta] if tested else [])
+
+
+def identify(values: np.ndarray, dt_s: float, start_index: int = 0, start_time_s: float = 0.0,
+             method: str = "era", band_hz: float | None = None, channel_names=DIRECTIONS,
+             refine_fit: bool = True, max_order: int = 80) -> Identification:
+    """Identify the modes in the free response values[start_index:] ((n, m), uniform interval dt_s [s],
+    sample i at start_time_s + i·dt_s).
+
+    band_hz: highest frequency of interest [Hz] (default: from the spectrum, `dominant_band_hz`).
+    refine_fit: False returns the raw ERA/LSCE poles of the stabilisation diagram (method comparison).
+    """
+    values = np.asarray(values, dtype=float)
+    raw_all = values[start_index:]
+    live = np.ptp(raw_all, axis=0) > 0.0
+    raw = raw_all[:, live]
+    names = [c for c, ok in zip(channel_names, live) if ok]
+    if band_hz is None:
+        band_hz = dominant_band_hz(raw, dt_s)
+    band_hz = min(band_hz, 0.4 / dt_s)
+    stride = lag_stride(dt_s, band_hz)
+    length_s = raw.shape[0] * dt_s
+    cands = _candidates(raw, dt_s, band_hz, method, stride, max_order)
+
+    if refine_fit:
+        # the refinement uses every raw sample: white noise stays white, so the fit is maximum likelihood
+        fit, freq, zeta = _fit_and_prune(raw, dt_s, cands.frequency_hz, cands.damping_ratio, band_hz)
+        fit, freq, zeta = _split_modes(raw, dt_s, fit, freq, zeta, band_hz)
+        if fit is not None:   # final pass weights each channel by its own noise level
+            fit, freq, zeta = _fit_and_prune(raw, dt_s, freq, zeta, band_hz, passes=2)
+    else:
+        fit, freq, zeta = None, cands.frequency_hz, cands.damping_ratio
+    modes = []
+    for i in range(freq.size):
+        near = np.abs(cands.frequency_hz - freq[i]) if cands.frequency_hz.size else np.array([np.inf])
+        stab = float(cands.stability[np.argmin(near)]) if near.min() < 0.01 * freq[i] else 0.0
+        if fit is not None:
+            amp = {name: float(a) for name, a in zip(names, fit.amplitude_m[i])}
+            mode = IdentifiedMode(float(freq[i]), float(zeta[i]), float(fit.frequency_std_hz[i]),
+                                  float(fit.damping_std[i]), stab, float(fit.significance[i]), amp,
+                                  max(amp, key=amp.get))
+        else:
+            mode = IdentifiedMode(float(freq[i]), float(zeta[i]), float("nan"), float("nan"), stab,
+                                  float("nan"), {}, "")
+        modes.append(mode)
+    warnings_out: list = []
+    if fit is not None:
+        _check_separation(modes, fit, length_s)
+    for mode in modes:
+        mode.confidence = _confidence(mode) if fit is not None else "unrefined"
+        warnings_out.extend(w for w in mode.warnings if w not in warnings_out)
+    offset = fit.offset if fit is not None else np.zeros(int(live.sum()))
+    return Identification(modes, method + ("+ml" if refine_fit else ""), band_hz, start_time_s + start_index * dt_s,
+                          length_s, dt_s, cands.order, offset, fit, warnings_out)
+
+
+def _check_separation(modes, fit: ModalFit, length_s: float):
+    """Flag neighbouring modes the data cannot tell apart."""
+    for i in range(len(modes) - 1):
+        a, b = modes[i], modes[i + 1]
+        gap = b.frequency_hz - a.frequency_hz
+        sigma = np.hypot(a.frequency_std_hz, b.frequency_std_hz)
+        corr = fit.correlation[i, i + 1]
+        if gap < SEPARATION_SIGMAS * sigma or corr > CORRELATION_LIMIT:
+            text = (f"modes at {a.frequency_hz:.4f} Hz and {b.frequency_hz:.4f} Hz cannot be separated "
+                    f"(gap {gap:.2e} Hz, combined 1σ {sigma:.2e} Hz, parameter correlation {corr:.2f}); "
+                    "a longer record or another probe is needed")
+            for m in (a, b):
+                m.separated = False
+                m.warnings.append(text)
+        elif gap < 1.0 / length_s:
+            # not a warning: the data separate them, a plain FFT of this record would not
+            a.below_fft_bin = b.below_fft_bin = True

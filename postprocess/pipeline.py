@@ -1,0 +1,49 @@
+"""`run(results_dir, compare=None)`: analyse a results folder and write its pluck-test outputs."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from .analysis import analyse
+from .plots import plot_displacement, plot_frf
+from .report import frequencies_document, frequency_table, load_frequencies
+
+
+def compare_frequencies(compare) -> list | None:
+    """Mode frequencies [Hz] of a second results folder (e.g. the strip-theory run): its frequencies.json
+    when it has been post-processed, else analysed now (nothing is written into that folder)."""
+    if compare is None:
+        return None
+    compare = Path(compare)
+    if (compare / "frequencies.json").is_file():
+        return load_frequencies(compare)
+    return [m["frequency_hz"] for m in analyse(compare).modes]
+
+
+def run(results_dir, compare=None, method: str = "era", band_hz: float | None = None) -> dict:
+    """Write frequencies.json, frequencies.md, frf.png and displacement.png into `results_dir`.
+
+    compare: a second results folder whose frequencies fill the table's strip-theory column.
+    Returns the frequencies.json content plus "table" (text, for the CLI) and "files" (paths written).
+    """
+    folder = Path(results_dir)
+    analysis = analyse(folder, method=method, band_hz=band_hz)
+    cmp = compare_frequencies(compare)
+    doc = frequencies_document(analysis)
+    if compare is not None:
+        doc["compare"] = {"folder": str(compare), "frequencies_hz": cmp}
+    files = {"frequencies.json": folder / "frequencies.json", "frequencies.md": folder / "frequencies.md",
+             "frf.png": folder / "frf.png", "displacement.png": folder / "displacement.png"}
+    files["frequencies.json"].write_text(json.dumps(doc, indent=2, ensure_ascii=False))
+    files["frequencies.md"].write_text(frequency_table(analysis, cmp, markdown=True))
+    plot_frf(analysis, files["frf.png"])
+    plot_displacement(analysis, files["displacement.png"])
+    result = dict(doc)
+    result["table"] = frequency_table(analysis, cmp)
+    result["files"] = {k: str(v) for k, v in files.items()}
+    return result
+
+
+def table(results_dir, compare=None) -> str:
+    """The frequency table of a results folder as text (analyses it; writes nothing)."""
+    return frequency_table(analyse(results_dir), compare_frequencies(compare))

@@ -1,0 +1,167 @@
+"""Maximum-likelihood refinement of modal frequencies and damping ratios (variable projection).
+
+Model of a free response, per channel c, time t [s] from the start of the segment:
+    y_c(t) = b_c + Σ_k e^{-ζ_k ω_k t} (a_kc cos ω_dk t + s_kc sin ω_dk t),   ω_dk = ω_k √(1 − ζ_k²).
+It is linear in the amplitudes (b, a, s) and nonlinear in (f_k, ζ_k) only; variable projection
+(Golub & Pereyra) eliminates the amplitudes by linear least squares inside the residual, so the nonlinear
+solver sees 2 parameters per mode. Under Gaussian noise this is the maximum-likelihood estimate, and the
+Jacobian of the projected residual gives the (marginal) covariance of (f, ζ): the standard
+uncertainties reported as the confidence measure.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import optimize, stats
+
+#: damping ratios allowed in the fit: a pluck test identifies underdamped modes only
+DAMPING_BOUNDS = (1e-6, 0.5)
+
+
+@dataclass
+class ModalFit:
+    """Result of a refinement. Arrays have one entry per mode (ascending frequency).
+
+    frequency_hz, damping_ratio: estimates; frequency_std_hz, damping_std: 1σ standard uncertainties;
+    amplitude_m: (modes, channels) amplitude at the segment start [channel units, e.g. m];
+    significance: Wald χ² of each mode's amplitudes (how far above noise it stands);
+    correlation: (modes, modes) largest |correlation| between the frequencies/dampings of two modes;
+    offset: (channels,) constant term b [channel units]; noise_std: (channels,) residual std;
+    converged: solver status.
+    """
+
+    frequency_hz: np.ndarray
+    damping_ratio: np.ndarray
+    frequency_std_hz: np.ndarray
+    damping_std: np.ndarray
+    amplitude_m: np.ndarray
+    phase_rad: np.ndarray
+    significance: np.ndarray
+    correlation: np.ndarray
+    offset: np.ndarray
+    noise_std: np.ndarray
+    converged: bool
+
+
+def basis(params: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """(n, 2K + 1) model columns for params = [f_1..f_K, ζ_1..ζ_K]: cos/sin pairs, then a constant."""
+    k = params.size // 2
+    omega = 2.0 * np.pi * params[:k]
+    zeta = params[k:]
+    decay = np.exp(-np.outer(t, zeta * omega))
+    phase = np.outer(t, omega * np.sqrt(1.0 - zeta**2))
+    cols = np.empty((t.size, 2 * k + 1))
+    cols[:, 0:2 * k:2] = decay * np.cos(phase)
+    cols[:, 1:2 * k:2] = decay * np.sin(phase)
+    cols[:, -1] = 1.0
+    return cols
+
+
+class _Projection:
+    """Residual and Jacobian of the projected problem, sharing one QR per parameter vector.
+
+    Jacobian: Kaufman's approximation J_k = −P⊥ (∂Φ/∂θ_k) c of the variable-projection Jacobian (the
+    neglected term is proportional to the residual; the approximation keeps the asymptotic covariance).
+    """
+
+    def __init__(self, t: np.ndarray, data: np.ndarray):
+        self.t, self.data = t, data
+        self._key, self._q, self._coef, self._cols = None, None, None, None
+
+    def _update(self, params):
+        key = params.tobytes()
+        if key != self._key:
+            self._cols = basis(params, self.t)
+            self._q, r = np.linalg.qr(self._cols)
+            self._coef = np.linalg.lstsq(r, self._q.T @ self.data, rcond=None)[0]
+            self._key = key
+
+    def residual(self, params):
+        self._update(params)
+        return (self.data - self._q @ (self._q.T @ self.data)).ravel()
+
+    def jacobian(self, params):
+        self._update(params)
+        k = params.size // 2
+        f, zeta = params[:k], params[k:]
+        omega = 2.0 * np.pi * f
+        root = np.sqrt(1.0 - zeta**2)
+        cos_col, sin_col = self._cols[:, 0:2 * k:2], self._cols[:, 1:2 * k:2]
+        # d(decay·cos)/dθ = −t (dσ decay·cos + dω_d decay·sin); d(decay·sin)/dθ = −t (dσ decay·sin − dω_d decay·cos)
+        d_sigma = np.concatenate([2.0 * np.pi * zeta, omega])              # σ = ζω
+        d_omega_d = np.concatenate([2.0 * np.pi * root, -omega * zeta / root])   # ω_d = ω√(1−ζ²)
+        cos2, sin2 = np.tile(cos_col, 2), np.tile(sin_col, 2)             # column j ↔ parameter j
+        t = self.t[:, None]
+        d_cos = -t * (d_sigma * cos2 + d_omega_d * sin2)
+        d_sin = -t * (d_sigma * sin2 - d_omega_d * cos2)
+        a = np.tile(self._coef[0:2 * k:2], (2, 1))                        # (2K, m) amplitudes of each column
+        b = np.tile(self._coef[1:2 * k:2], (2, 1))
+        deriv = d_cos.T[:, :, None] * a[:, None, :] + d_sin.T[:, :, None] * b[:, None, :]   # (2K, n, m)
+        deriv -= self._q @ (self._q.T @ deriv)       # P⊥ applied to every parameter's (n, m) block
+        return -deriv.reshape(2 * k, -1).T
+
+
+def refine(values: np.ndarray, dt_s: float, frequency_hz, damping_ratio, band_hz: float,
+           passes: int = 1) -> ModalFit:
+    """Refine initial (f, ζ) on the (n, m) free-response samples (uniform interval dt_s [s]).
+
+    The first pass weights channels by their RMS; a second pass (passes=2) weights them by the residual
+    noise level of the first (maximum likelihood when the noise level differs between channels).
+    The covariance assumes white residuals (raw samples, no filtering).
+    """
+    t = dt_s * np.arange(values.shape[0])
+    order = np.argsort(frequency_hz)
+    params = np.concatenate([np.asarray(frequency_hz, float)[order],
+                             np.clip(np.asarray(damping_ratio, float)[order], *DAMPING_BOUNDS)])
+    k = params.size // 2
+    lower = np.concatenate([np.full(k, 1e-3 / (t[-1] + dt_s)), np.full(k, DAMPING_BOUNDS[0])])
+    upper = np.concatenate([np.full(k, 1.2 * band_hz), np.full(k, DAMPING_BOUNDS[1])])
+    params = np.clip(params, lower * (1 + 1e-9), upper * (1 - 1e-9))
+
+    scale = np.sqrt(np.mean((values - values.mean(axis=0)) ** 2, axis=0))
+    scale[scale == 0.0] = 1.0
+    result = None
+    for _ in range(passes):
+        data = values / scale
+        problem = _Projection(t, data)
+        result = optimize.least_squares(problem.residual, params, jac=problem.jacobian, bounds=(lower, upper),
+                                        x_scale="jac", method="trf", xtol=1e-10, ftol=1e-10, gtol=1e-10,
+                                        max_nfev=200 * (k + 1))
+        params = result.x
+        residual = result.fun.reshape(values.shape) * scale
+        dof = max(1, values.shape[0] - (2 * k + 1))
+        noise = np.sqrt(np.sum(residual**2, axis=0) / dof)
+        scale = np.where(noise > 0.0, noise, scale)
+
+    # covariance of the nonlinear parameters from the projected (reduced) problem
+    data = values / scale
+    n_res = data.size
+    dof = max(1, n_res - (2 * k + 1) * data.shape[1] - 2 * k)
+    sigma2 = float(np.sum(result.fun**2)) / dof
+    jac = result.jac
+    cov = sigma2 * np.linalg.pinv(jac.T @ jac)
+    std = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+    corr = cov / np.outer(std + 1e-300, std + 1e-300)
+
+    # amplitudes and their significance from the linear sub-problem at the optimum
+    cols = basis(params, t)
+    coef, *_ = np.linalg.lstsq(cols, data, rcond=None)
+    gram_inv = np.linalg.pinv(cols.T @ cols)
+    significance = np.empty(k)
+    for i in range(k):   # K small Wald tests, each over the 2 x channels amplitudes of one mode
+        block = gram_inv[2 * i:2 * i + 2, 2 * i:2 * i + 2] * sigma2
+        a = coef[2 * i:2 * i + 2]
+        significance[i] = float(np.sum(a * np.linalg.solve(block, a)))
+    amp_cos = coef[0:2 * k:2] * scale
+    amp_sin = coef[1:2 * k:2] * scale
+    pair_corr = np.maximum(np.abs(corr[:k, :k]), np.abs(corr[k:, k:]))
+    np.fill_diagonal(pair_corr, 0.0)
+    return ModalFit(params[:k], params[k:], std[:k], std[k:], np.hypot(amp_cos, amp_sin),
+                    np.arctan2(-amp_sin, amp_cos), significance, pair_corr, coef[-1] * scale,
+                    noise, bool(result.success))
+
+
+def significance_threshold(n_channels: int, false_alarm: float = 1e-6) -> float:
+    """χ² level a pure-noise mode (2 amplitudes per channel) exceeds with probability `false_alarm`."""
+    return float(stats.chi2.isf(false_alarm, 2 * n_channels))

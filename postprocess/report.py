@@ -1,0 +1,119 @@
+"""frequencies.json and the seed-paper-style table (frequencies.md, and as text for the CLI)."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from .analysis import Analysis
+
+
+def _clean(value):
+    """JSON-able copy: numpy scalars to floats, NaN to None."""
+    if isinstance(value, dict):
+        return {k: _clean(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_clean(v) for v in value]
+    if isinstance(value, (np.floating, float)):
+        return None if not np.isfinite(value) else float(value)
+    if isinstance(value, np.integer):
+        return int(value)
+    return value
+
+
+def frequencies_document(analysis: Analysis) -> dict:
+    """The frequencies.json content (DESIGN §5 `probes` {name: {`modes`: [...]}}, plus context)."""
+    rec = analysis.record
+    probes = {}
+    for name, probe in analysis.probes.items():
+        ident = probe.identification
+        entry = {"modes": [m.as_dict() for m in ident.modes] if ident else [],
+                 "excitation": analysis.excitation, "note": probe.excitation_note}
+        if ident is not None:
+            entry.update({"method": ident.method, "band_hz": ident.band_hz,
+                          "segment_start_s": ident.segment_start_s, "segment_length_s": ident.segment_length_s,
+                          "model_order": ident.model_order, "warnings": list(ident.warnings)})
+        entry["frf"] = [{"load": f.load, "load_direction": f.load_direction,
+                         "response_direction": f.response_direction, "force_component_n": f.force_component_n,
+                         "fft_peaks_hz": f.fft_peaks_hz} for f in probe.frfs]
+        probes[name] = entry
+    record_s = analysis.time_s[-1] - analysis.time_s[0] + analysis.dt_s
+    doc = {
+        "case": rec.case_name,
+        "fluid_solver": rec.fluid_solver,
+        "excitation": analysis.excitation,
+        "record_length_s": record_s,
+        "sampling_interval_s": analysis.dt_s,
+        "fft_bin_hz": 1.0 / record_s,
+        "band_hz": analysis.band_hz,
+        "units": {"frequency_hz": "Hz", "damping_ratio": "-", "amplitude": "m (at the free-response start)",
+                  "frf": "m/N"},
+        "confidence": "frequency_std_hz / damping_ratio_std are 1-sigma standard uncertainties of the "
+                      "maximum-likelihood fit; confidence = high | medium | low (see docs/postprocess.md)",
+        "probes": probes,
+        "modes": analysis.modes,
+        "vacuum_frequencies_hz": (rec.vacuum_modes or {}).get("frequencies_hz"),
+        "warnings": list(analysis.warnings),
+    }
+    return _clean(doc)
+
+
+def load_frequencies(folder) -> list:
+    """Structure-level mode frequencies [Hz] of an analysed results folder (its frequencies.json)."""
+    doc = json.loads((Path(folder) / "frequencies.json").read_text())
+    if doc.get("modes"):
+        return [m["frequency_hz"] for m in doc["modes"]]
+    freqs = sorted({m["frequency_hz"] for p in doc["probes"].values() for m in p["modes"]})
+    return freqs
+
+
+def _fmt(value, digits=3):
+    return "—" if value is None or not np.isfinite(value) else f"{value:.{digits}f}"
+
+
+def table_rows(analysis: Analysis, compare_frequencies=None, compare_label="strip theory"):
+    """(header, rows): mode number, vacuum f, this run's f, ratio, damping, compare f, compare ratio."""
+    vac = list((analysis.record.vacuum_modes or {}).get("frequencies_hz") or [])
+    fluid = analysis.record.fluid_solver
+    here = "vacuum (fluid: none)" if fluid == "none" else f"fluid ({fluid})"
+    header = ["mode", "vacuum f [Hz]", f"{here} f [Hz]", "ratio", "damping ζ [%]", "1σ f [Hz]", "confidence"]
+    if compare_frequencies is not None:
+        header += [f"{compare_label} f [Hz]", f"{compare_label} / this run"]
+    rows = []
+    count = max(len(analysis.modes), len(vac))
+    for k in range(count):
+        mode = analysis.modes[k] if k < len(analysis.modes) else None
+        f_here = mode["frequency_hz"] if mode else None
+        f_vac = vac[k] if k < len(vac) else None
+        row = [str(k + 1), _fmt(f_vac, 3), _fmt(f_here, 4),
+               _fmt(f_here / f_vac if f_here and f_vac else None, 3),
+               _fmt(100 * mode["damping_ratio"] if mode else None, 2),
+               _fmt(mode["frequency_std_hz"] if mode else None, 5) if mode else "—",
+               mode["confidence"] if mode else "—"]
+        if compare_frequencies is not None:
+            f_cmp = compare_frequencies[k] if k < len(compare_frequencies) else None
+            row += [_fmt(f_cmp, 4), _fmt(f_cmp / f_here if f_cmp and f_here else None, 3)]
+        rows.append(row)
+    return header, rows
+
+
+def frequency_table(analysis: Analysis, compare_frequencies=None, markdown=False) -> str:
+    """The seed-paper Table 3 layout as text (markdown=True: a GitHub markdown table)."""
+    header, rows = table_rows(analysis, compare_frequencies)
+    notes = [f"case {analysis.record.case_name}: record {analysis.time_s[-1] - analysis.time_s[0] + analysis.dt_s:.2f} s, "
+             f"FFT bin {1.0 / (analysis.time_s[-1] - analysis.time_s[0] + analysis.dt_s):.3f} Hz; "
+             f"{analysis.probes[next(iter(analysis.probes))].excitation_note}.",
+             "Modes are paired by rank (ascending frequency), as in the seed paper's Table 3; "
+             "ratio = this run / vacuum."]
+    if not analysis.record.vacuum_modes:
+        notes.append("No modes.json in the results folder: vacuum column empty.")
+    notes += [f"WARNING: {w}" for w in analysis.warnings]
+    if markdown:
+        lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+        lines += ["| " + " | ".join(r) + " |" for r in rows]
+        return "# Natural frequencies\n\n" + "\n".join(lines) + "\n\n" + "\n".join(f"- {n}" for n in notes) + "\n"
+    widths = [max(len(h), *(len(r[i]) for r in rows)) if rows else len(h) for i, h in enumerate(header)]
+    lines = ["  ".join(h.rjust(w) for h, w in zip(header, widths))]
+    lines += ["  ".join(c.rjust(w) for c, w in zip(r, widths)) for r in rows]
+    return "\n".join(lines) + "\n" + "\n".join(notes) + "\n"
