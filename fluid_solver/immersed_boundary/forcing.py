@@ -48,13 +48,15 @@ def _interpolate(operators: BoxOperators, velocities, comm) -> np.ndarray:
 
 def multi_direct_forcing(velocities, dt: float, operators: BoxOperators, target_velocity: np.ndarray,
                          iterations: int = 3, comm=None, weights: np.ndarray | None = None,
-                         normals: np.ndarray | None = None) -> ForcingResult:
+                         normals: np.ndarray | None = None, frozen=None) -> ForcingResult:
     """Apply `iterations` rounds of direct forcing (see module docstring); does not modify its inputs.
 
     weights: optional (m,) mask/weights of the points that take part (e.g. 0 for points outside the
         domain); default all ones.
     normals: optional (m, 3) unit normals: force only the normal velocity (no-penetration, free slip),
         F_L = n n.(U_body - U_L) / dt; default: all components (no slip).
+    frozen: optional per-component bool arrays (face-array shape) of faces the forcing must not change
+        (Dirichlet boundary faces); the spread force there is dropped.
     """
     if iterations < 1:
         raise ValueError("forcing_iterations must be at least 1")
@@ -85,6 +87,10 @@ def multi_direct_forcing(velocities, dt: float, operators: BoxOperators, target_
         increment = deficit / dt
         lagrangian += increment
         spread = operators.spread(increment)
+        if frozen is not None:
+            for d in range(3):
+                if frozen[d] is not None:
+                    spread[d][np.asarray(frozen[d]).reshape(shapes[d])] = 0.0
         for d in range(3):
             density[d] += spread[d]
             corrected[d] += dt * spread[d]
