@@ -157,7 +157,9 @@ class Participant:
         self.channel.send(0, "stopped", {"process": self.name}, deadline=deadline + 1.0)
 
 
-def main(role: str, argv=None) -> int:
+def main(role: str, argv=None, factory=None) -> int:
+    """Run one participant process. `factory(context) -> solver` replaces the case's registered solver:
+    that is how a researcher plugs in a solver of their own (see benchmarks/busy_fluid.py)."""
     args = parse_args(role, sys.argv[1:] if argv is None else argv)
     try:
         case = load_case(args.case, args.overrides)
@@ -187,7 +189,7 @@ def main(role: str, argv=None) -> int:
     context = SolverContext(case.data, case.dir, results, conn.local)
     participant = None
     try:
-        factory = registry.solver_factory(role, case[role]["solver"])
+        factory = factory or registry.solver_factory(role, case[role]["solver"])
         solver = factory(context)
         participant = Participant(role, conn, solver, context, logs)
         participant.start()

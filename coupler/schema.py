@@ -96,7 +96,8 @@ CASE_SCHEMA = {
                 "fields_interval": {"type": "integer", "minimum": 0, "default": 0,
                                     "description": "steps between field outputs (0: none)"},
                 "checkpoint_interval": {"type": "integer", "minimum": 0, "default": 0,
-                                        "description": "steps between checkpoints (0: none)"},
+                                        "description": "reserved for checkpoint/restart, which is not implemented yet: "
+                                                       "accepted (DESIGN §4 case files use it), no effect"},
                 "postprocess": {"type": "boolean", "default": False,
                                 "description": "run `fsi postprocess` on the results at the end"},
                 "progress_interval_s": {"type": "number", "exclusiveMinimum": 0, "default": 2.0,
@@ -137,6 +138,4 @@ def check_semantics(data: dict, error) -> None:
         raise error(("coupling", "min_iterations"), "min_iterations exceeds max_iterations")
     if data["structure"]["solver"] in ("oscillator", "prescribed", "timoshenko") and data["structure"]["ranks"] != 1:
         raise error(("structure", "ranks"), "this structure solver runs on exactly 1 rank")
-    if data["fluid"]["solver"] != "navier_stokes" and data["fluid"]["ranks"] != 1:
-        raise error(("fluid", "ranks"), f"fluid solver {data['fluid']['solver']!r} runs on exactly 1 rank")
     data["output"].setdefault("dir", f"results/{data.get('case', 'case')}")

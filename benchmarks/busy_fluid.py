@@ -1,0 +1,45 @@
+"""A compute-bound fluid stand-in for benchmarks: every `solve` does a fixed amount of dense linear algebra
+(like a fluid step would keep its core busy) and returns zero loads. Run as a fluid participant:
+
+    mpiexec ... : -n 2 python benchmarks/busy_fluid.py CASE : ...
+
+or call `work(repetitions)` in a plain process to time it solo."""
+from __future__ import annotations
+
+import os
+import sys
+
+import numpy as np
+
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
+
+from coupler.solver_api import FluidSolver  # noqa: E402
+
+SIZE = 160
+REPETITIONS = int(os.environ.get("FSI_BUSY_REPETITIONS", "40"))
+_A = np.random.default_rng(0).normal(size=(SIZE, SIZE)) / SIZE
+
+
+def work(repetitions: int = REPETITIONS) -> float:
+    x = np.eye(SIZE)
+    for _ in range(repetitions):
+        x = np.tanh(_A @ x)
+    return float(x[0, 0])
+
+
+class BusyFluid(FluidSolver):
+    def initialize(self, interface, kinematics):
+        self.n = interface.n_nodes
+
+    def solve(self, kinematics):
+        work()
+        return np.zeros((self.n, 6))
+
+    def commit(self):
+        return {}
+
+
+if __name__ == "__main__":
+    from coupler.participant import main
+
+    sys.exit(main("fluid", factory=lambda context: BusyFluid()))

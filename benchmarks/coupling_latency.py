@@ -1,0 +1,122 @@
+"""Coupling overhead benchmark (issue "Coupler backbone").
+
+1. Wall time per coupling iteration with trivial solvers (fluid `none`, structure `prescribed`) for 10,
+   1 000 and 100 000 interface nodes: a fixed number of iterations per step (min = max iterations,
+   accepted), so the figure is pure protocol + coupling-scheme cost (two request/reply exchanges of
+   (n, 12) and (n, 6) float64 arrays, measures, Aitken).
+2. Idle-rank cost: a compute-bound fluid stand-in on 2 ranks (benchmarks/busy_fluid.py) coupled to an idle
+   coupler and structure (4 processes on this 2-core machine), against the same fluid work on 2 processes
+   alone. Target: coupled within 10 % of solo.
+
+    python benchmarks/coupling_latency.py [--json]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from multiprocessing import Process
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+from coupler import launcher  # noqa: E402
+from coupler.case import load_case  # noqa: E402
+
+ITERATIONS = 5
+
+
+def case_text(nodes: int, steps: int, fluid_ranks: int = 1) -> str:
+    # a straight line of `nodes` nodes: element_length 1 m, length nodes - 1
+    return f"""
+case: latency_{nodes}
+time: {{dt: 0.001, end: {steps * 0.001}}}
+coupling:
+  min_iterations: {ITERATIONS}
+  max_iterations: {ITERATIONS}
+  on_max_iterations: accept
+  convergence: [{{data: displacement, relative: 1.0e-30}}]
+fluid: {{solver: none, ranks: {fluid_ranks}}}
+structure:
+  solver: prescribed
+  geometry: {{points: [[0, 0, 0], [{nodes - 1}, 0, 0]], element_length: 1.0}}
+  section: {{outer_diameter: 0.2}}
+  motion: {{amplitude: [0.01, 0, 0], frequency: 1.0}}
+"""
+
+
+def run(case_path: Path, results: Path, fluid_command=None) -> dict:
+    case = load_case(case_path)
+    cmd = launcher.mpiexec_command(case, case_path, results)
+    if fluid_command:
+        i = cmd.index("fluid_solver")
+        cmd = cmd[:i - 2] + fluid_command + cmd[i + 1:]   # replace "python -m fluid_solver"
+    env = dict(os.environ, **launcher.THREAD_VARIABLES)
+    proc = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=REPO)
+    if proc.returncode:
+        raise SystemExit(f"benchmark run failed:\n{proc.stdout}\n{proc.stderr}")
+    return json.loads((results / "summary.json").read_text())
+
+
+def latency(tmp: Path) -> list[dict]:
+    rows = []
+    for nodes, steps in ((10, 400), (1000, 400), (100_000, 20)):
+        path = tmp / f"latency_{nodes}.yaml"
+        path.write_text(case_text(nodes, steps))
+        summary = run(path, tmp / f"r{nodes}")
+        per_iteration = summary["wall_time_s"] / (steps * ITERATIONS)
+        rows.append({"nodes": nodes, "steps": steps, "iterations": steps * ITERATIONS,
+                     "per_iteration_s": per_iteration})
+        print(f"interface nodes {nodes:7d}: {per_iteration * 1e3:8.3f} ms per coupling iteration "
+              f"({steps} steps x {ITERATIONS} iterations)", flush=True)
+    return rows
+
+
+def _busy(solves: int):
+    sys.path.insert(0, str(REPO / "benchmarks"))
+    import busy_fluid
+
+    for _ in range(solves):
+        busy_fluid.work()
+
+
+def idle_cost(tmp: Path) -> dict:
+    steps = 60
+    solves = steps * ITERATIONS
+    os.environ.update(launcher.THREAD_VARIABLES)
+    t0 = time.perf_counter()
+    procs = [Process(target=_busy, args=(solves,)) for _ in range(2)]
+    for p in procs:
+        p.start()
+    for p in procs:
+        p.join()
+    solo = time.perf_counter() - t0
+    path = tmp / "idle.yaml"
+    path.write_text(case_text(10, steps, fluid_ranks=2))
+    summary = run(path, tmp / "ridle", fluid_command=[sys.executable, str(REPO / "benchmarks" / "busy_fluid.py")])
+    coupled = summary["wall_time_s"]
+    ratio = coupled / solo
+    print(f"idle-rank cost: busy fluid on 2 ranks, {solves} solves each: solo {solo:.2f} s, coupled "
+          f"(+ idle coupler and structure, 4 processes on {launcher.available_cores()} cores) {coupled:.2f} s, "
+          f"ratio {ratio:.3f} (target <= 1.10)", flush=True)
+    return {"solo_s": solo, "coupled_s": coupled, "ratio": ratio}
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--json", action="store_true", help="print one JSON line at the end")
+    args = parser.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        rows = latency(Path(tmp))
+        idle = idle_cost(Path(tmp))
+    if args.json:
+        print(json.dumps({"latency": rows, "idle": idle}))
+
+
+if __name__ == "__main__":
+    main()
