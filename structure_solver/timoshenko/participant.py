@@ -31,6 +31,7 @@ class TimoshenkoStructure(StructureSolver):
         self._trial = None
         self._step_loads = None
         self._steps = 0
+        self._field_files: list[tuple[float, str]] = []
         output = context.case.get("output", {}) or {}
         self.fields_interval = int(output.get("fields_interval", 0) or 0)
         self.results_dir = Path(context.results_dir) if context.results_dir is not None else None
@@ -94,13 +95,41 @@ class TimoshenkoStructure(StructureSolver):
         return rows
 
     def _write_fields(self) -> None:
+        """structure/beam_<step>.vtu plus the ParaView collection structure/beam.pvd (rewritten each time, so
+        it always lists the files written so far, with their physical times)."""
         from structure_solver.timoshenko.modes import write_vtu
 
         folder = self.results_dir / "structure"
         folder.mkdir(parents=True, exist_ok=True)
         u, v = self.state.u.reshape(-1, 6), self.state.v.reshape(-1, 6)
-        write_vtu(folder / f"beam_{self._steps:06d}.vtu", self.beam.nodes, self.beam.elements,
+        name = f"beam_{self._steps:06d}.vtu"
+        write_vtu(folder / name, self.beam.nodes, self.beam.elements,
                   {"displacement": u[:, :3].copy(), "rotation": u[:, 3:].copy(), "velocity": v[:, :3].copy()})
+        self._field_files.append((self.state.t, name))
+        entries = "\n".join(f'    <DataSet timestep="{t:.9g}" part="0" file="{f}"/>' for t, f in self._field_files)
+        (folder / "beam.pvd").write_text('<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1">\n'
+                                         f"  <Collection>\n{entries}\n  </Collection>\n</VTKFile>\n")
+
+    # -- checkpoint / restart ---------------------------------------------------------------------------
+    def checkpoint(self) -> dict[str, np.ndarray]:
+        """The committed state as plain arrays (for a restart file); call between steps."""
+        s = self.state
+        out = {"t": np.array(s.t), "steps": np.array(self._steps), "u": s.u, "v": s.v, "a": s.a, "f": s.f}
+        if s.modal is not None:
+            out.update(eta=s.modal[0], eta_dot=s.modal[1], substep=np.array(s.modal[2]))
+        return {k: np.array(v, copy=True) for k, v in out.items()}
+
+    def restart(self, arrays: dict[str, np.ndarray]) -> None:
+        """Continue from `checkpoint()` output: the run then proceeds bit for bit as the uninterrupted one."""
+        from structure_solver.timoshenko.integrators import State
+
+        modal = None
+        if "eta" in arrays:
+            modal = (np.array(arrays["eta"]), np.array(arrays["eta_dot"]), float(arrays["substep"]))
+        self.state = State(float(arrays["t"]), np.array(arrays["u"]), np.array(arrays["v"]), np.array(arrays["a"]),
+                           np.array(arrays["f"]), modal)
+        self._steps = int(arrays["steps"])
+        self._saved = self._trial = None
 
     def finalize(self, status: str) -> dict:
         return {"nodes": int(self.beam.n_nodes), "elements": int(self.beam.elements.shape[0]),

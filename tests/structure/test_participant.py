@@ -179,3 +179,43 @@ def test_schema_rejects_unknown_keys_with_a_hint(tmp_path):
     bad.write_text(text)
     with pytest.raises(CaseError, match="did you mean 'integrator'"):
         load_case(bad)
+
+
+@pytest.mark.parametrize("integrator", ["newmark", "modal_rkf45"])
+def test_restart_from_checkpoint_continues_identically(spool_case, integrator):
+    """10 steps straight vs 5 steps, checkpoint, a fresh solver restarted, 5 more steps: identical rows."""
+    def run(solver, steps, first=0):
+        zero = np.zeros((solver.beam.n_nodes, 6))
+        rows = []
+        for n in range(first, first + steps):
+            solver.begin_step(n * 0.01, 0.01)
+            solver.solve(zero)
+            rows.append(solver.commit()["probes/probe/displacement"])
+        return np.array(rows)
+
+    straight = run(_solver(spool_case, modes=0, integrator=integrator), 10)
+    first = _solver(spool_case, modes=0, integrator=integrator)
+    head = run(first, 5)
+    saved = first.checkpoint()
+    second = _solver(spool_case, modes=0, integrator=integrator)
+    second.restart(saved)
+    tail = run(second, 5, first=5)
+    np.testing.assert_array_equal(np.vstack([head, tail]), straight)
+
+
+def test_fields_for_paraview(spool_case, tmp_path):
+    """Every output.fields_interval steps a VTU with displacement/rotation/velocity, listed in beam.pvd."""
+    import meshio
+
+    case = copy.deepcopy(spool_case)
+    case["output"]["fields_interval"] = 2
+    solver = _solver(case, tmp_path, modes=0)
+    zero = np.zeros((solver.beam.n_nodes, 6))
+    for n in range(4):
+        solver.begin_step(n * 0.01, 0.01)
+        solver.solve(zero)
+        solver.commit()
+    mesh = meshio.read(tmp_path / "structure" / "beam_000004.vtu")
+    np.testing.assert_array_equal(mesh.point_data["displacement"], solver.state.u.reshape(-1, 6)[:, :3])
+    pvd = (tmp_path / "structure" / "beam.pvd").read_text()
+    assert 'file="beam_000002.vtu"' in pvd and 'timestep="0.04"' in pvd
