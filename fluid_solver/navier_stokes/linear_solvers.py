@@ -14,8 +14,9 @@ import shlex
 log = logging.getLogger(__name__)
 
 DEFAULT_OPTIONS = {
-    # CG + algebraic multigrid; a warm start from the previous pressure cuts the iterations
-    "pressure": "-ksp_type cg -pc_type gamg -pc_gamg_agg_nsmooths 1 -mg_levels_ksp_type chebyshev "
+    # CG + geometric multigrid on the cell-centred hierarchy (multigrid.py); grids that cannot be coarsened
+    # fall back to GAMG (see NavierStokesSolver). The gamg keys only matter when pc_type is gamg.
+    "pressure": "-ksp_type cg -pc_type mg -pc_gamg_agg_nsmooths 1 -mg_levels_ksp_type chebyshev "
                 "-mg_levels_pc_type jacobi -ksp_rtol 1e-10 -ksp_norm_type unpreconditioned",
     # the Helmholtz operator I - (nu/a0) L is diagonally dominant: Jacobi-CG converges in a few iterations
     "velocity": "-ksp_type cg -pc_type jacobi -ksp_rtol 1e-10",
@@ -78,11 +79,32 @@ class KrylovSolver:
         self.total_iterations = 0
         self.solves = 0
 
-    def set_operator(self, mat) -> None:
+    @property
+    def wants_geometric_multigrid(self) -> bool:
+        return self.options.get("pc_type") == "mg"
+
+    def set_operator(self, mat, interpolations=None) -> None:
+        """interpolations: for `-pc_type mg`, the prolongation matrices finest first (multigrid.py);
+        coarse operators are Galerkin products."""
         if self.nullspace is not None:
             mat.setNullSpace(self.nullspace)
         self.matrix = mat
         self.ksp.setOperators(mat)
+        if self.wants_geometric_multigrid:
+            if not interpolations:
+                raise ValueError(f"{self.name}: -pc_type mg needs a grid that can be coarsened "
+                                 "(even cell counts); use gamg or hypre")
+            pc = self.ksp.getPC()
+            pc.setType("mg")
+            n_levels = len(interpolations) + 1
+            pc.setMGLevels(n_levels)
+            for k, P in enumerate(interpolations):      # level n_levels-1 is the finest
+                pc.setMGInterpolation(n_levels - 1 - k, P)
+            defaults = {"pc_mg_galerkin": "both", "mg_levels_ksp_type": "chebyshev",
+                        "mg_levels_pc_type": "jacobi", "mg_coarse_pc_type": "redundant",
+                        "mg_coarse_redundant_pc_type": "svd" if self.nullspace is not None else "lu"}
+            for key, val in defaults.items():
+                self.options.setdefault(key, val)
         # PETSc's options database holds at most 512 entries: insert this solver's options only while
         # the KSP and its preconditioner (incl. multigrid levels) read them, then remove them again
         opts = self.PETSc.Options()

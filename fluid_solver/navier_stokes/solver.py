@@ -26,7 +26,7 @@ from .advection import SCHEMES, advection_term
 from .boundary import Boundaries, fill_ghosts
 from .grid import GHOSTS, Hierarchy, slab_bounds
 from .layout import Layout
-from .linear_solvers import KrylovSolver, init_petsc
+from .linear_solvers import KrylovSolver, init_petsc, parse_options
 from .operators import dirichlet_faces, divergence_csr, gradient_csr, laplacian_csr, petsc_matrix
 
 log = logging.getLogger(__name__)
@@ -118,7 +118,16 @@ class NavierStokesSolver:
         opts = cfg["linear_solvers"]
         self.pressure_ksp = KrylovSolver(PETSc, self.comm, "pressure", opts.get("pressure"),
                                          nullspace=self.bounds.pressure_has_null_space)
-        self.pressure_ksp.set_operator(A)
+        interps = None
+        if self.pressure_ksp.wants_geometric_multigrid:
+            from .multigrid import interpolations
+            interps = [P for P, _ in interpolations(PETSc, self.comm, self.bounds, cells,
+                                                    (lay.xlo, lay.xhi), self.size, self.rank)]
+            user_keys = [k for k, _ in parse_options(opts.get("pressure") or "")]
+            if not interps and "pc_type" not in user_keys:      # default mg, but nothing to coarsen
+                log.info("pressure: %s cells cannot be coarsened geometrically; using GAMG", cells)
+                self.pressure_ksp.options["pc_type"] = "gamg"
+        self.pressure_ksp.set_operator(A, interps)
         self._helmholtz = {}                 # a0 -> list of 3 KrylovSolver
 
         # --- state ----------------------------------------------------------------------------------

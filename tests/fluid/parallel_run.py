@@ -1,6 +1,6 @@
 """Run a small flow on however many ranks mpiexec gives and save the gathered fields (rank 0).
 
-    mpiexec -n 2 python tests/fluid/parallel_run.py OUT.npz [cavity|channel]
+    mpiexec -n 2 python tests/fluid/parallel_run.py OUT.npz [cavity|cavity_mg|channel]
 """
 import sys
 
@@ -19,12 +19,17 @@ def main(out, kind):
         cfg["domain"]["upper"] = [1.0, 1.0, 0.3]
         cfg["boundaries"]["z_min"] = "slip"
         cfg["boundaries"]["z_max"] = "wall"
+    elif kind == "cavity_mg":       # big enough for two geometric-multigrid levels below the fine grid
+        cfg = cavity_config(32, 100)
+        cfg["base_cells"] = [32, 32, 2]
+        cfg["domain"]["upper"] = [1.0, 1.0, 2 / 32]
+        cfg["linear_solvers"] = {"pressure": "-pc_type mg -ksp_rtol 1e-12", "velocity": "-ksp_rtol 1e-12"}
     else:   # inflow / outflow with periodic z and walls in y
         cfg = dict(domain={"lower": [0, 0, 0], "upper": [2.0, 1.0, 0.25]}, base_cells=[16, 8, 2],
                    boundaries={"x_min": {"type": "inflow", "velocity": [1.0, 0, 0]}, "x_max": "outflow",
                                "y_min": "wall", "y_max": "wall", "z_min": "periodic", "z_max": "periodic"},
                    density=1.0, viscosity=0.01, probes=[{"name": "mid", "point": [1.0, 0.5, 0.1]}])
-    cfg["linear_solvers"] = {"pressure": "-ksp_rtol 1e-12", "velocity": "-ksp_rtol 1e-12"}
+    cfg.setdefault("linear_solvers", {"pressure": "-ksp_rtol 1e-12", "velocity": "-ksp_rtol 1e-12"})
     s = NavierStokesSolver(cfg, comm=MPI.COMM_WORLD)
     for _ in range(15):
         s.step(0.02)

@@ -22,7 +22,7 @@ def mpirun(n, out, kind):
 
 @pytest.mark.mpi
 @pytest.mark.skipif(shutil.which("mpiexec") is None, reason="no mpiexec")
-@pytest.mark.parametrize("kind", ["cavity", "channel"])
+@pytest.mark.parametrize("kind", ["cavity", "cavity_mg", "channel"])
 def test_one_and_two_ranks_agree(tmp_path, kind):
     one = mpirun(1, tmp_path / "one.npz", kind)
     two = mpirun(2, tmp_path / "two.npz", kind)

@@ -1,0 +1,48 @@
+"""Geometric multigrid for the pressure: interpolation weights and grid-independent convergence."""
+import numpy as np
+import pytest
+
+from fluid_cases import cavity_config, taylor_green_config
+from fluid_solver.navier_stokes import NavierStokesSolver
+from fluid_solver.navier_stokes.multigrid import prolongation_1d
+
+
+def test_prolongation_weights():
+    P = prolongation_1d(4, periodic=False, dirichlet=(False, True)).toarray()
+    assert np.allclose(P.sum(axis=1)[:-1], 1.0)            # interior and Neumann rows: constants preserved
+    assert np.isclose(P[-1].sum(), 0.5)                     # next to p = 0: the odd ghost takes 1/4
+    assert np.allclose(P[2], [0.25, 0.75, 0, 0]) and np.allclose(P[3], [0, 0.75, 0.25, 0])
+    Pp = prolongation_1d(4, periodic=True).toarray()
+    assert np.allclose(Pp[0], [0.75, 0, 0, 0.25])           # wraps around
+
+
+def poisson_iterations(cfg):
+    s = NavierStokesSolver(cfg)
+    b = s.p.duplicate()
+    b.setArray(np.random.default_rng(0).standard_normal(s.layout.n_owned_cells()))
+    x = b.duplicate()
+    return s.pressure_ksp.solve(b, x), s, b, x
+
+
+@pytest.mark.parametrize("make", [lambda n: cavity_config(n, 100), lambda n: taylor_green_config(n)])
+def test_iterations_do_not_grow_with_the_grid(make):
+    # textbook multigrid: a V-cycle reduces the error by a fixed factor independent of h, so CG + MG
+    # needs about the same number of iterations on 32^2 and 128^2 (rtol 1e-10); allow +3
+    its = []
+    for n in (32, 128):
+        cfg = make(n)
+        cfg["linear_solvers"] = {"pressure": "-pc_type mg"}
+        its.append(poisson_iterations(cfg)[0])
+    assert its[0] <= 12 and its[1] <= its[0] + 3, its
+
+
+def test_mg_and_gamg_give_the_same_pressure():
+    sols = []
+    for pc in ("mg", "gamg"):
+        cfg = cavity_config(32, 100)
+        cfg["linear_solvers"] = {"pressure": f"-pc_type {pc} -ksp_rtol 1e-12"}
+        _, s, b, x = poisson_iterations(cfg)
+        assert s.pressure_ksp.ksp.getPC().getType() == pc
+        a = x.getArray().copy()
+        sols.append(a - a.mean())
+    assert np.abs(sols[0] - sols[1]).max() < 1e-9 * np.abs(sols[1]).max()
