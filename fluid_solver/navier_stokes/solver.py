@@ -312,6 +312,9 @@ class NavierStokesSolver:
         padded = self.padded_velocity()
         limits = self.stability_limits(padded)
         cfl = dt / limits["dt_cfl"]
+        if self.steps == 0:
+            log.info("fluid: dt %.4g s; advective limit (CFL 1) %.4g s, explicit-diffusion limit %.4g s "
+                     "(viscous term implicit: informative)", dt, limits["dt_cfl"], limits["dt_diffusion"])
         if cfl > self.config["max_cfl"]:
             msg = (f"fluid step {self.steps + 1}: CFL {cfl:.3g} exceeds max_cfl {self.config['max_cfl']} "
                    f"(dt {dt:.3g} s, advective limit {limits['dt_cfl']:.3g} s)")
