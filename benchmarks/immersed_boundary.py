@@ -9,6 +9,7 @@ per (points, kernel). Run:  OMP_NUM_THREADS=1 nice -n 10 python3 benchmarks/imme
 from __future__ import annotations
 
 import argparse
+import os
 import time
 
 import numpy as np
@@ -53,6 +54,8 @@ def main():
     parser.add_argument("--quick", action="store_true", help="only 10^3 and 10^4 points")
     args = parser.parse_args()
     sizes = [1_000, 10_000] + ([] if args.quick else [200_000])
+    # the machine is shared: the load average tells how far the figures are from a quiet core
+    print(f"load average at start: {os.getloadavg()[0]:.2f} (cores: {os.cpu_count()})")
     print(f"{'points':>8} {'kernel':>8} {'cells':>10} {'nnz(J)':>10} {'build [s]':>10} {'build/pt [us]':>13} "
           f"{'iter [s]':>10} {'iter/pt [us]':>12}")
     for n in sizes:
@@ -69,6 +72,7 @@ def main():
             nnz = sum(ops.J[d].nnz for d in range(3))
             print(f"{m:8d} {kernel:>8} {int(np.prod(box.cells)):10d} {nnz:10d} {build:10.4f} {1e6 * build / m:13.2f} "
                   f"{per_iteration:10.4f} {1e6 * per_iteration / m:12.2f}", flush=True)
+    print(f"load average at end: {os.getloadavg()[0]:.2f}")
 
 
 if __name__ == "__main__":

@@ -81,10 +81,17 @@ def _assemble_rows(kernel: Kernel, points: np.ndarray, box: StaggeredBox, compon
         weight = (weight_xy[:, :, None] * (wz * vz)[:, None, :]).reshape(c, -1)
         column_xy = (ix.astype(index_dtype)[:, :, None] * shape[1] + iy.astype(index_dtype)[:, None, :]).reshape(c, -1)
         column = (column_xy[:, :, None] * shape[2] + iz.astype(index_dtype)[:, None, :]).reshape(c, -1)
-        keep = weight != 0.0
-        data_parts.append(weight[keep])
-        col_parts.append(column[keep])
-        count_parts.append(keep.sum(axis=1))
+        if vx.all() and vy.all() and vz.all():
+            # whole stencils inside the box (the common case): keep every slot; the rare weights that are
+            # exactly zero (a face at the edge of the support) stay as explicit zeros, harmless in products
+            data_parts.append(weight.ravel())
+            col_parts.append(column.ravel())
+            count_parts.append(np.full(c, weight.shape[1], dtype=np.int64))
+        else:
+            keep = weight != 0.0
+            data_parts.append(weight[keep])
+            col_parts.append(column[keep])
+            count_parts.append(keep.sum(axis=1))
     counts = np.concatenate(count_parts) if count_parts else np.zeros(0, dtype=np.int64)
     indptr = np.zeros(m + 1, dtype=np.int64)
     np.cumsum(counts, out=indptr[1:])
