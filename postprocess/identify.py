@@ -15,7 +15,7 @@ from scipy import stats
 
 from .era import era_poles
 from .lsce import lsce_poles
-from .refine import DAMPING_BOUNDS, ModalFit, basis, refine, significance_threshold
+from .refine import DAMPING_BOUNDS, ModalFit, basis, local_fit, refine, significance_threshold
 from .signals import dominant_band_hz, lag_stride
 from .stabilisation import select_candidates
 
@@ -141,7 +141,11 @@ def _split_modes(raw, dt_s, fit, freq, zeta, band_hz):
         noise2 = ssr_before / max(1, n - 2 * freq.size - 1)
         trial_f = np.concatenate([np.delete(freq, i), [freq[i] - delta, freq[i] + delta]])
         trial_z = np.concatenate([np.delete(zeta, i), [zeta[i], zeta[i]]])
-        new_fit, f2, z2 = _fit_and_prune(raw, dt_s, trial_f, trial_z, band_hz)
+        # screen with only the two halves free; the full refit runs only for a promising split
+        f_loc, z_loc, ssr_loc = local_fit(raw, dt_s, trial_f, trial_z, [freq.size - 1, freq.size], band_hz)
+        if float(np.sum((ssr_before - ssr_loc) / noise2)) <= threshold:
+            continue
+        new_fit, f2, z2 = _fit_and_prune(raw, dt_s, f_loc, z_loc, band_hz)
         if new_fit is None or f2.size <= freq.size:
             continue
         gain = float(np.sum((ssr_before - _ssr(raw, dt_s, f2, z2)) / noise2))

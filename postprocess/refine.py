@@ -165,3 +165,32 @@ def refine(values: np.ndarray, dt_s: float, frequency_hz, damping_ratio, band_hz
 def significance_threshold(n_channels: int, false_alarm: float = 1e-6) -> float:
     """χ² level a pure-noise mode (2 amplitudes per channel) exceeds with probability `false_alarm`."""
     return float(stats.chi2.isf(false_alarm, 2 * n_channels))
+
+
+def local_fit(values: np.ndarray, dt_s: float, frequency_hz, damping_ratio, free, band_hz: float):
+    """Fit only the modes `free` (indices), the others held at their values; amplitudes of all modes are
+    still fitted. Returns (frequency_hz, damping_ratio, residual sum of squares per channel). A cheap
+    screen: a few parameters instead of all, used before a full `refine`."""
+    t = dt_s * np.arange(values.shape[0])
+    params = np.concatenate([np.asarray(frequency_hz, float), np.asarray(damping_ratio, float)])
+    k = params.size // 2
+    free = np.asarray(free, dtype=int)
+    index = np.concatenate([free, free + k])
+    lower = np.concatenate([np.full(free.size, 1e-3 / (t[-1] + dt_s)), np.full(free.size, DAMPING_BOUNDS[0])])
+    upper = np.concatenate([np.full(free.size, 1.2 * band_hz), np.full(free.size, DAMPING_BOUNDS[1])])
+    scale = np.sqrt(np.mean((values - values.mean(axis=0)) ** 2, axis=0))
+    scale[scale == 0.0] = 1.0
+    problem = _Projection(t, values / scale)
+
+    def full(sub):
+        p = params.copy()
+        p[index] = sub
+        return p
+
+    result = optimize.least_squares(lambda sub: problem.residual(full(sub)),
+                                    np.clip(params[index], lower * (1 + 1e-9), upper * (1 - 1e-9)),
+                                    jac=lambda sub: problem.jacobian(full(sub))[:, index], bounds=(lower, upper),
+                                    x_scale="jac", method="trf", xtol=1e-8, ftol=1e-8, gtol=1e-8)
+    p = full(result.x)
+    ssr = np.sum((result.fun.reshape(values.shape) * scale) ** 2, axis=0)
+    return p[:k], p[k:], ssr

@@ -89,7 +89,7 @@ def table_rows(analysis: Analysis, compare_frequencies=None, compare_label="stri
         row = [str(k + 1), _fmt(f_vac, 3), _fmt(f_here, 4),
                _fmt(f_here / f_vac if f_here and f_vac else None, 3),
                _fmt(100 * mode["damping_ratio"] if mode else None, 2),
-               _fmt(mode["frequency_std_hz"] if mode else None, 5) if mode else "—",
+               f"{mode['frequency_std_hz']:.1e}" if mode and mode["frequency_std_hz"] is not None else "—",
                mode["confidence"] if mode else "—"]
         if compare_frequencies is not None:
             f_cmp = compare_frequencies[k] if k < len(compare_frequencies) else None

@@ -1,0 +1,115 @@
+"""postprocess.run on synthetic results folders (DESIGN §5 layout): files, contents, table, plots."""
+import json
+
+import h5py
+import numpy as np
+import pytest
+
+from postprocess import run, synthetic as syn, table
+
+PAIR_MODES = [syn.SEED_LIKE_MODES[i] for i in (0, 1, 4, 6, 7)]   # 0.45, 1.01, 1.67, 2.21, 2.23 Hz
+SPOOL_CASE = {"case": "spool_pluck", "fluid": {"solver": "navier_stokes"},
+              "structure": {"solver": "timoshenko", "section": {"outer_diameter": 0.27305}}}
+VACUUM_MODES = {"frequencies_hz": [0.55, 1.2, 2.0, 2.6, 2.65],
+                "modes": [{"frequency_hz": f, "dominant_direction": d}
+                          for f, d in zip([0.55, 1.2, 2.0, 2.6, 2.65], "yxyyz")]}
+
+
+@pytest.fixture(scope="module")
+def spool_folder(tmp_path_factory):
+    # two probes (the second sees three of the modes), one [F, F, F] pluck, 5 s, 0.1 % noise
+    rec = syn.pluck_record({"probe": PAIR_MODES, "probe2": PAIR_MODES[:3]}, record_s=5.0, noise_ratio=1e-3)
+    return syn.write_results_folder(tmp_path_factory.mktemp("spool"), rec, SPOOL_CASE, VACUUM_MODES,
+                                    with_interface_force=True)
+
+
+@pytest.fixture(scope="module")
+def strip_folder(tmp_path_factory):
+    # the "strip theory" comparison run: same structure, every mode 2 % higher
+    modes = [syn.SyntheticMode(1.02 * m.frequency_hz, m.damping_ratio, m.shape) for m in PAIR_MODES]
+    rec = syn.pluck_record({"probe": modes}, record_s=5.0, noise_ratio=1e-3, seed=5)
+    case = dict(SPOOL_CASE, fluid={"solver": "strip_theory"})
+    return syn.write_results_folder(tmp_path_factory.mktemp("strip"), rec, case)
+
+
+@pytest.fixture(scope="module")
+def spool_result(spool_folder, strip_folder):
+    return run(spool_folder, compare=strip_folder)
+
+
+def test_files_written(spool_folder, spool_result):
+    for name in ("frequencies.json", "frequencies.md", "frf.png", "displacement.png"):
+        path = spool_folder / name
+        assert path.is_file() and path.stat().st_size > 500, name   # not empty: a table or an image
+    assert set(spool_result["files"]) == {"frequencies.json", "frequencies.md", "frf.png", "displacement.png"}
+
+
+def test_frequencies_json_contract(spool_folder):
+    doc = json.loads((spool_folder / "frequencies.json").read_text())
+    assert set(doc["probes"]) == {"probe", "probe2"}
+    modes = doc["probes"]["probe"]["modes"]
+    assert len(modes) == len(PAIR_MODES)
+    for true, mode in zip(PAIR_MODES, modes):
+        # same 0.1 % / 10 % acceptance limits as the identification tests
+        assert mode["frequency_hz"] == pytest.approx(true.frequency_hz, rel=1e-3)
+        assert mode["damping_ratio"] == pytest.approx(true.damping_ratio, rel=0.1)
+        assert mode["direction"] in ("x", "y", "z")
+        assert mode["confidence"] in ("high", "medium", "low")
+        assert mode["frequency_std_hz"] > 0 and mode["damping_ratio_std"] > 0
+    assert len(doc["probes"]["probe2"]["modes"]) == 3
+    # structure-level list: probe2's modes merged with probe's, not duplicated
+    assert len(doc["modes"]) == len(PAIR_MODES)
+    assert doc["modes"][0]["seen_by_probes"] == ["probe", "probe2"]
+    # FFT peak picking is reported per probe and load direction, on the 0.2 Hz grid
+    frf = doc["probes"]["probe"]["frf"]
+    assert [(f["response_direction"], f["load_direction"]) for f in frf] == [("x", "x=y=z"), ("y", "x=y=z"), ("z", "x=y=z")]
+    peaks = [p for f in frf for p in f["fft_peaks_hz"]]
+    assert peaks and all(abs(p / 0.2 - round(p / 0.2)) < 1e-9 for p in peaks)
+    assert doc["fft_bin_hz"] == pytest.approx(0.2)
+    assert doc["excitation"] == "impulse"
+
+
+def test_table_columns(spool_folder, spool_result):
+    text = spool_result["table"]
+    md = (spool_folder / "frequencies.md").read_text()
+    assert "vacuum f [Hz]" in text and "strip theory f [Hz]" in text and "fluid (navier_stokes)" in text
+    first = next(line for line in md.splitlines() if line.startswith("| 1 |")).split("|")
+    # mode 1: vacuum 0.55, fluid 0.45, ratio 0.818, strip theory 0.459 (2 % higher), 1.020
+    cells = [c.strip() for c in first[1:-1]]
+    assert cells[1] == "0.550" and cells[2] == "0.4500" and cells[3] == "0.818"
+    assert cells[-2] == "0.4590" and cells[-1] == "1.020"
+    assert table(spool_folder).splitlines()[0].startswith("mode")
+
+
+def test_vacuum_run_without_modes_json(tmp_path):
+    # a run with fluid "none" (structure in vacuum): same analysis, labelled as vacuum, no modes.json
+    rec = syn.pluck_record({"probe": PAIR_MODES[:2]}, record_s=5.0, noise_ratio=1e-3)
+    folder = syn.write_results_folder(tmp_path, rec, dict(SPOOL_CASE, fluid={"solver": "none"}))
+    result = run(folder)
+    assert "vacuum (fluid: none) f [Hz]" in result["table"]
+    assert [round(m["frequency_hz"], 2) for m in result["probes"]["probe"]["modes"]] == [0.45, 1.01]
+
+
+def test_free_decay_without_loads(tmp_path):
+    # the oscillator stand-in: probe "body", no /loads, released from 10 mm, f = √(k/m)/2π
+    mass, stiffness = 7.3, 2900.0
+    f_n = np.sqrt(stiffness / mass) / (2 * np.pi)
+    t = 0.005 * np.arange(1, 1201)
+    x = syn.free_decay(t, [syn.SyntheticMode(f_n, 0.02, (1.0, 0.0, 0.0))], [0.01])
+    with h5py.File(tmp_path / "history.h5", "w") as h5:
+        h5["time"] = t
+        h5["probes/body/displacement"] = x
+    result = run(tmp_path)
+    body = result["probes"]["body"]
+    assert body["excitation"] == "free_decay" and "no FRF" in body["note"]
+    assert body["frf"] == []
+    assert len(body["modes"]) == 1
+    assert body["modes"][0]["frequency_hz"] == pytest.approx(f_n, rel=1e-6)   # noise-free: exact fit
+    assert body["modes"][0]["damping_ratio"] == pytest.approx(0.02, rel=1e-4)
+    assert (tmp_path / "frf.png").is_file() and (tmp_path / "displacement.png").is_file()
+    assert "u [m]" not in result["table"]   # no case.yaml: the table still renders
+
+
+def test_missing_history_is_a_clear_error(tmp_path):
+    with pytest.raises(FileNotFoundError, match="history.h5"):
+        run(tmp_path)
