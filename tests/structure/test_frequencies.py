@@ -83,3 +83,18 @@ def test_frequencies_do_not_depend_on_orientation(direction):
     f = natural_modes(beam.K, beam.M, 8).frequencies_hz
     ref = bending_pairs(cantilever(L, 12), 1)[0, 0]
     np.testing.assert_allclose(f[:2], ref, rtol=1e-9)
+
+
+def test_sparse_and_dense_eigen_paths_agree(monkeypatch):
+    """Above eigen.DENSE_LIMIT DOFs ARPACK shift-invert is used; both paths give the same spectrum and
+    mass-normalised shapes (160 elements = 966 DOFs)."""
+    from structure_solver.timoshenko import eigen
+
+    beam = cantilever(L, 160)
+    assert beam.ndof > eigen.DENSE_LIMIT
+    sparse = eigen.natural_modes(beam.K, beam.M, 8)
+    monkeypatch.setattr(eigen, "DENSE_LIMIT", 10 ** 6)
+    dense = eigen.natural_modes(beam.K, beam.M, 8)
+    np.testing.assert_allclose(sparse.omega, dense.omega, rtol=1e-9)
+    gram = sparse.shapes.T @ (beam.M @ sparse.shapes)
+    np.testing.assert_allclose(gram, np.eye(8), atol=1e-8)
