@@ -35,7 +35,7 @@ def test_slip_decreases_with_the_number_of_forcing_iterations(kernel):
     speed = np.linalg.norm(kinematics[0, 6:9])
     assert all(b < a for a, b in zip(slips, slips[1:])), slips
     # One iteration leaves a large slip (J S has eigenvalues well below 1 for rough modes of the point
-    # field); measured at this resolution: 0.35 U (Roma), 0.43 U (Peskin) at N_f = 1 and 0.0035 U / 0.0023 U
+    # field); measured at this resolution: 0.48 U (Roma), 0.60 U (Peskin) at N_f = 1 and 0.0035 U / 0.0023 U
     # at N_f = 16. The bound of 1 % at N_f = 16 leaves a factor ~3 of margin.
     assert slips[0] > 0.2 * speed
     assert slips[-1] < 0.01 * speed
