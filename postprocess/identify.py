@@ -16,7 +16,7 @@ from scipy import stats
 from .era import era_poles
 from .lsce import lsce_poles
 from .refine import DAMPING_BOUNDS, ModalFit, basis, local_fit, refine, significance_threshold
-from .signals import dominant_band_hz, lag_stride
+from .signals import dominant_band_hz, lag_stride, reduce_rate
 from .stabilisation import select_candidates
 
 METHODS = {"era": era_poles, "lsce": lsce_poles}
@@ -80,7 +80,7 @@ def _confidence(mode: IdentifiedMode) -> str:
     return "medium"
 
 
-def _fit_and_prune(values, dt_s, freq, zeta, band_hz, passes=1):
+def _fit_and_prune(values, dt_s, freq, zeta, band_hz, passes=1, noise_psd_factor=1.0):
     """Refine, drop the modes that are noise (χ² below the false-alarm level), sit at a bound, left the
     band or duplicate a neighbour (two candidates converged onto one mode); refit until none is dropped."""
     threshold = significance_threshold(values.shape[1])
@@ -88,7 +88,7 @@ def _fit_and_prune(values, dt_s, freq, zeta, band_hz, passes=1):
     for _ in range(max(1, freq.size)):
         if freq.size == 0:
             return None, freq, zeta
-        fit = refine(values, dt_s, freq, zeta, band_hz, passes=passes)
+        fit = refine(values, dt_s, freq, zeta, band_hz, passes=passes, noise_psd_factor=noise_psd_factor)
         f, z = fit.frequency_hz, fit.damping_ratio
         drop = (fit.significance < threshold) | (z >= 0.99 * DAMPING_BOUNDS[1]) | (f > band_hz)
         sigma = np.hypot(fit.frequency_std_hz[1:], fit.frequency_std_hz[:-1])
@@ -167,21 +167,28 @@ def identify(values: np.ndarray, dt_s: float, start_index: int = 0, start_time_s
     values = np.asarray(values, dtype=float)
     raw_all = values[start_index:]
     live = np.ptp(raw_all, axis=0) > 0.0
+    if not live.any():
+        raise ValueError("the probe does not move: nothing to identify")
     raw = raw_all[:, live]
     names = [c for c, ok in zip(channel_names, live) if ok]
     if band_hz is None:
         band_hz = dominant_band_hz(raw, dt_s)
     band_hz = min(band_hz, 0.4 / dt_s)
-    stride = lag_stride(dt_s, band_hz)
     length_s = raw.shape[0] * dt_s
+    segment_start_s = start_time_s + start_index * dt_s
+    # long, finely sampled records are decimated first (cost); the usual pluck record is used as is
+    reduced = reduce_rate(raw, dt_s, band_hz)
+    raw, dt_s, psd = reduced.values, reduced.dt_s, reduced.passband_fraction
+    segment_start_s += reduced.delay_s
+    stride = lag_stride(dt_s, band_hz)
     cands = _candidates(raw, dt_s, band_hz, method, stride, max_order)
 
     if refine_fit:
-        # the refinement uses every raw sample: white noise stays white, so the fit is maximum likelihood
+        # the refinement uses every (raw) sample: white noise stays white, so the fit is maximum likelihood
         fit, freq, zeta = _fit_and_prune(raw, dt_s, cands.frequency_hz, cands.damping_ratio, band_hz)
         fit, freq, zeta = _split_modes(raw, dt_s, fit, freq, zeta, band_hz)
         if fit is not None:   # final pass weights each channel by its own noise level
-            fit, freq, zeta = _fit_and_prune(raw, dt_s, freq, zeta, band_hz, passes=2)
+            fit, freq, zeta = _fit_and_prune(raw, dt_s, freq, zeta, band_hz, passes=2, noise_psd_factor=psd)
     else:
         fit, freq, zeta = None, cands.frequency_hz, cands.damping_ratio
     modes = []
@@ -204,7 +211,7 @@ def identify(values: np.ndarray, dt_s: float, start_index: int = 0, start_time_s
         mode.confidence = _confidence(mode) if fit is not None else "unrefined"
         warnings_out.extend(w for w in mode.warnings if w not in warnings_out)
     offset = fit.offset if fit is not None else np.zeros(int(live.sum()))
-    return Identification(modes, method + ("+ml" if refine_fit else ""), band_hz, start_time_s + start_index * dt_s,
+    return Identification(modes, method + ("+ml" if refine_fit else ""), band_hz, segment_start_s,
                           length_s, dt_s, cands.order, offset, fit, warnings_out)
 
 

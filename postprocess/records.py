@@ -66,6 +66,12 @@ def read_results(folder) -> PluckRecord:
     rows = min([n] + [v.shape[0] for v in probes.values()] + [v.shape[0] for v in loads.values()])
     if not probes:
         raise ValueError(f"{history}: no /probes/<name>/displacement datasets")
+    # a failed run (NaN in a process) may end with non-finite rows: analyse what came before
+    finite = np.isfinite(time_s[:rows])
+    for v in list(probes.values()) + list(loads.values()):
+        finite &= np.all(np.isfinite(v[:rows]), axis=1)
+    if not finite.all():
+        rows = int(np.argmin(finite))
     case = yaml.safe_load((folder / "case.yaml").read_text()) if (folder / "case.yaml").is_file() else {}
     summary = json.loads((folder / "summary.json").read_text()) if (folder / "summary.json").is_file() else {}
     modes = json.loads((folder / "modes.json").read_text()) if (folder / "modes.json").is_file() else None

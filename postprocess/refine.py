@@ -103,12 +103,13 @@ class _Projection:
 
 
 def refine(values: np.ndarray, dt_s: float, frequency_hz, damping_ratio, band_hz: float,
-           passes: int = 1) -> ModalFit:
+           passes: int = 1, noise_psd_factor: float = 1.0) -> ModalFit:
     """Refine initial (f, ζ) on the (n, m) free-response samples (uniform interval dt_s [s]).
 
     The first pass weights channels by their RMS; a second pass (passes=2) weights them by the residual
     noise level of the first (maximum likelihood when the noise level differs between channels).
-    The covariance assumes white residuals (raw samples, no filtering).
+    The covariance assumes white residuals; for a low-passed record `noise_psd_factor` is the share of
+    the band the filter passes (the residual variance is divided by it to recover the in-band level).
     """
     t = dt_s * np.arange(values.shape[0])
     order = np.argsort(frequency_hz)
@@ -138,7 +139,7 @@ def refine(values: np.ndarray, dt_s: float, frequency_hz, damping_ratio, band_hz
     data = values / scale
     n_res = data.size
     dof = max(1, n_res - (2 * k + 1) * data.shape[1] - 2 * k)
-    sigma2 = float(np.sum(result.fun**2)) / dof
+    sigma2 = float(np.sum(result.fun**2)) / dof / noise_psd_factor
     jac = result.jac
     cov = sigma2 * np.linalg.pinv(jac.T @ jac)
     std = np.sqrt(np.clip(np.diag(cov), 0.0, None))

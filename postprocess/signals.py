@@ -84,3 +84,36 @@ def dominant_band_hz(values: np.ndarray, dt_s: float, relative_level: float = 2e
     peaks = peaks[freqs[peaks] > 0]
     top = freqs[peaks].max() if peaks.size else freqs[np.argmax(spectrum)]
     return float(min(1.25 * top + 4.0 / (n * dt_s), 0.4 / dt_s))
+
+
+#: the maximum-likelihood refinement's cost grows with the samples; above this many a record is
+#: low-pass filtered and decimated first (a 20 s record at dt = 5 ms has 4000)
+MAX_FIT_SAMPLES = 6000
+
+
+@dataclass
+class Reduced:
+    """A record low-passed with a linear-phase FIR ('valid' part only: no edge transients) and decimated.
+
+    values: (n', m); dt_s: new interval; delay_s: time of the first kept sample after the input's first;
+    passband_fraction: share of the new Nyquist band the filter passes (white input noise keeps its
+    in-band level but loses this fraction of its variance: the residual variance must be divided by it).
+    """
+
+    values: np.ndarray
+    dt_s: float
+    delay_s: float
+    passband_fraction: float
+
+
+def reduce_rate(values: np.ndarray, dt_s: float, band_hz: float, max_samples: int = MAX_FIT_SAMPLES) -> Reduced:
+    n = values.shape[0]
+    q = int(np.ceil(n / max_samples))
+    q = min(q, lag_stride(dt_s, band_hz))           # keep >= SAMPLING_OVER_BAND samples per band period
+    if q <= 1:
+        return Reduced(values, dt_s, 0.0, 1.0)
+    cutoff_fraction = 0.8                           # of the decimated Nyquist frequency
+    taps = signal.firwin(16 * q + 1, cutoff_fraction / q)
+    filtered = signal.oaconvolve(values, taps[:, None], mode="valid", axes=0)
+    half = (taps.size - 1) // 2
+    return Reduced(filtered[::q], dt_s * q, half * dt_s, cutoff_fraction)
