@@ -12,7 +12,8 @@ Free ends get flat caps (rings of points, exact disc area pi R^2); a free end ly
 the domain (the body spans that direction: quasi-2D cases) gets none. At a bend the tubes of the two
 elements leave a wedge uncovered on the outside of the bend; it is covered by the part of a sphere of the
 node's diameter that lies beyond the ends of all elements meeting there (points on a Fibonacci sphere,
-area 4 pi R^2 / N each). Breugem's (2012) inward retraction by `retraction` [m] (about 0.3 h) moves points
+area 4 pi R^2 / N each). On the inside of a bend the tubes of the two elements overlap; points and facets
+inside a neighbouring element's tube are dropped, so the area weights add up to the body's surface. Breugem's (2012) inward retraction by `retraction` [m] (about 0.3 h) moves points
 inward along the normal; area weights then refer to the retracted tube (radius R - r_d).
 
 The surface also carries the faceted physical (not retracted) surface as vertices and triangles, written to
@@ -255,6 +256,36 @@ def _joints(coordinates, elements, diameters, spacing, retraction, first_vertex)
                     np.concatenate(triangles) if triangles else np.zeros((0, 3), int))
 
 
+def _neighbour_table(elements: np.ndarray, n_nodes: int) -> np.ndarray:
+    """(e, k) indices of the elements sharing a node with each element, padded with -1."""
+    e = elements.shape[0]
+    incidence_node = elements.ravel()
+    incidence_element = np.repeat(np.arange(e), 2)
+    order = np.argsort(incidence_node, kind="stable")
+    use = np.bincount(incidence_node, minlength=n_nodes)
+    node_of, slot = _ragged_index(use)
+    node_elements = np.full((n_nodes, max(1, int(use.max()))), -1, dtype=np.int64)
+    node_elements[node_of, slot] = incidence_element[order]
+    table = np.concatenate([node_elements[elements[:, 0]], node_elements[elements[:, 1]]], axis=1)
+    table[table == np.arange(e)[:, None]] = -1
+    return table
+
+
+def inside_neighbour_tubes(points, element_of_point, coordinates, elements, radii) -> np.ndarray:
+    """(m,) True for points strictly inside the tube (radius `radii` per element, between its end planes)
+    of an element that shares a node with the point's own element: on the inside of a bend the two
+    tubes overlap, and those parts of their surfaces are inside the body."""
+    start, tangent, length, _, _ = element_geometry(coordinates, elements)
+    candidates = _neighbour_table(elements, coordinates.shape[0])[element_of_point]       # (m, k)
+    valid = candidates >= 0
+    c = np.where(valid, candidates, 0)
+    relative = points[:, None, :] - start[c]
+    s = np.einsum("mkj,mkj->mk", relative, tangent[c])
+    radial = np.linalg.norm(relative - s[:, :, None] * tangent[c], axis=2)
+    inside = valid & (s > 0.0) & (s < length[c]) & (radial < radii[c] * (1.0 - 1e-9))
+    return np.any(inside, axis=1)
+
+
 def generate_surface(interface, spacing: float, *, retraction: float = 0.0, domain_lower=None,
                      domain_upper=None, periodic=None, joints: bool = True) -> Surface:
     """Lagrangian surface of the beam described by `interface` (coupler.solver_api.InterfaceDescription).
@@ -285,11 +316,24 @@ def generate_surface(interface, spacing: float, *, retraction: float = 0.0, doma
     fields = {}
     for key in ("element", "xi", "offset", "area", "normal"):
         fields[key] = np.concatenate([p for p in (tube[key], caps[key], joint[key]) if p is not None])
+    fields["element"] = fields["element"].astype(np.int64)
     start, tangent, length, _, _ = element_geometry(coordinates, elements)
     centre = start[fields["element"]] + (fields["xi"] * length[fields["element"]])[:, None] * tangent[fields["element"]]
+    positions = centre + fields["offset"]
+    # drop what lies inside a neighbouring element's tube (inside of bends), points and facets alike
+    hidden = inside_neighbour_tubes(positions, fields["element"], coordinates, elements, 0.5 * diameters - retraction)
+    vertices = np.concatenate([tube["vertices"], cap_vertices, joint_vertices])
+    triangles = np.concatenate([tube["triangles"], cap_triangles, joint_triangles]).astype(np.int64)
+    triangle_element = np.concatenate([
+        np.concatenate([np.repeat(np.arange(elements.shape[0]), tube["n_axial"] * tube["n_angular"])] * 2),
+        np.full(cap_triangles.shape[0] + joint_triangles.shape[0], -1)])
+    facet_hidden = np.zeros(triangles.shape[0], dtype=bool)
+    on_tube = triangle_element >= 0
+    facet_hidden[on_tube] = inside_neighbour_tubes(vertices[triangles[on_tube]].mean(axis=1),
+                                                   triangle_element[on_tube], coordinates, elements,
+                                                   0.5 * diameters)
+    keep = ~hidden
     return Surface(
-        element=fields["element"].astype(np.int64), xi=fields["xi"], offset=fields["offset"],
-        area=fields["area"], normal=fields["normal"], reference_positions=centre + fields["offset"],
-        vertices=np.concatenate([tube["vertices"], cap_vertices, joint_vertices]),
-        triangles=np.concatenate([tube["triangles"], cap_triangles, joint_triangles]).astype(np.int64),
-        retraction=float(retraction))
+        element=fields["element"][keep], xi=fields["xi"][keep], offset=fields["offset"][keep],
+        area=fields["area"][keep], normal=fields["normal"][keep], reference_positions=positions[keep],
+        vertices=vertices, triangles=triangles[~facet_hidden], retraction=float(retraction))

@@ -106,3 +106,24 @@ def test_stl_retraction_moves_points_inward(tmp_path):
     ratio = retracted.area[wall] / plain.area[wall]
     rho = np.linalg.norm(plain.offset[wall, :2], axis=1)
     np.testing.assert_allclose(ratio, (rho - r_d) / rho, rtol=1e-9)
+
+
+def test_bend_surface_area_is_that_of_the_union_of_the_tubes():
+    """L-shaped beam (two 1 m legs, 90 degree bend, D = 0.2 m). The body is the union of the two tubes and
+    the quarter ball beyond both end planes. On the inside of the bend each tube loses the part inside the
+    other (area 2 R^2 each), and the joint adds a quarter sphere (pi R^2), so the exact area is
+    pi D (L1 + L2) - 4 R^2 + pi R^2 + 2 pi R^2 (caps). The bend terms are sampled point by point:
+    measured error 9 %, 0.6 %, 0.4 % and 0.1 % of 5 R^2 at spacings 0.04, 0.02, 0.01 and 0.005 m;
+    asserted 2 % at 0.02 m."""
+    D = 0.2
+    R = D / 2
+    beam = polyline_beam([[0, 0, 0], [1, 0, 0], [1, 1, 0]], 0.25, D)
+    surface = generate_surface(beam, 0.02)
+    exact = np.pi * D * 2.0 - 4 * R**2 + np.pi * R**2 + 2 * np.pi * R**2
+    assert abs(surface.total_area - exact) < 0.02 * 5 * R**2
+    # no point is left strictly inside either leg (end caps lie on the end planes, excluded)
+    x, y, z = surface.reference_positions.T
+    inside_first = (x > 1e-9) & (x < 1.0 - 1e-9) & (np.hypot(y, z) < R * (1 - 1e-6))
+    inside_second = (y > 1e-9) & (y < 1.0 - 1e-9) & (np.hypot(x - 1.0, z) < R * (1 - 1e-6))
+    assert not np.any(inside_first | inside_second)
+    assert surface.faceted_area() == pytest.approx(exact, rel=0.01)    # the STL is trimmed the same way
