@@ -40,17 +40,20 @@ class ProtocolError(RuntimeError):
 
 
 class Backoff:
-    """Spin briefly, then sleep with exponentially growing pauses (bounded): the polite way to wait."""
+    """Spin briefly, then sleep; each pause is a small fraction of the time waited so far (bounded), so the
+    wake-up latency stays a few per cent of the wait while a long wait costs ~1/MAX_SLEEP_S wake-ups/s."""
+
+    LATENCY_FRACTION = 0.02
 
     def __init__(self):
         self.tests = 0
-        self.pause = MIN_SLEEP_S
+        self.start = time.monotonic()
 
     def wait(self):
         self.tests += 1
         if self.tests > SPIN_TESTS:
-            time.sleep(self.pause)
-            self.pause = min(self.pause * 2.0, MAX_SLEEP_S)
+            waited = time.monotonic() - self.start
+            time.sleep(min(MAX_SLEEP_S, max(MIN_SLEEP_S, self.LATENCY_FRACTION * waited)))
 
 
 def wait_all(requests, deadline: float | None = None, watch=None) -> bool:
