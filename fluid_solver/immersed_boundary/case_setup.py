@@ -64,18 +64,31 @@ def periodic_axes(fluid: dict) -> np.ndarray:
     return np.array(out)
 
 
-def surface_for_case(fluid: dict, interface, case_dir="."):
-    """The Lagrangian surface a case's fluid would use (`fsi surface CASE -o spool.stl` writes it)."""
+#: points per smallest outer diameter when the case has no Navier-Stokes grid to take h from
+DEFAULT_POINTS_PER_DIAMETER = 16
+
+
+def surface_for_case(fluid: dict, interface, case_dir=".", grid_spacing: float | None = None):
+    """The Lagrangian surface a case's fluid would use (`fsi surface CASE -o spool.stl` writes it).
+
+    grid_spacing: h [m] to use instead of the case's finest level; when the fluid section has no grid
+    (e.g. a strip-theory case), h = min(outer diameter) / 16."""
     from .stl import surface_from_stl
     from .surface import generate_surface
 
     config = immersed_boundary_config(fluid)
-    h = finest_spacing(fluid)
+    if grid_spacing is not None:
+        h = float(grid_spacing)
+    elif "domain" in fluid and "base_cells" in fluid:
+        h = finest_spacing(fluid)
+    else:
+        h = float(np.min(interface.outer_diameters)) / DEFAULT_POINTS_PER_DIAMETER
     spacing = config["spacing"] * h
     retraction = config["retraction"] * h
     if config["surface"] == "generated":
-        return generate_surface(interface, spacing, retraction=retraction, domain_lower=fluid["domain"]["lower"],
-                                domain_upper=fluid["domain"]["upper"], periodic=periodic_axes(fluid))
+        domain = fluid.get("domain") or {}
+        return generate_surface(interface, spacing, retraction=retraction, domain_lower=domain.get("lower"),
+                                domain_upper=domain.get("upper"), periodic=periodic_axes(fluid))
     path = Path(config["surface"])
     if not path.is_absolute():
         path = Path(case_dir) / path

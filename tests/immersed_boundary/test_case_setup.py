@@ -47,3 +47,14 @@ def test_stl_of_a_case_reproduces_its_surface(tmp_path):
     body = body_for_case(dict(fluid, immersed_boundary={"surface": "body.stl"}), beam, box, case_dir=tmp_path)
     body.move(np.zeros((beam.n_nodes, 12)))
     assert body.operators.shapes[0] == (129, 128, 32)
+
+
+def test_a_case_without_a_fluid_grid_uses_sixteen_points_per_diameter():
+    """`fsi surface` on a strip-theory case: h = D / 16, no periodic ends, caps at the free ends."""
+    beam = straight_beam([0, 0, 0], [1.0, 0, 0], 4, 0.32)
+    surface = surface_for_case({"solver": "strip_theory"}, beam)
+    h = 0.32 / 16
+    R = 0.16 - 0.3 * h
+    assert surface.total_area == pytest.approx(2 * np.pi * R * 1.0 + 2 * np.pi * R**2, rel=1e-12)
+    override = surface_for_case({"solver": "strip_theory"}, beam, grid_spacing=0.04)
+    assert override.n_points < surface.n_points
