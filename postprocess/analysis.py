@@ -86,12 +86,42 @@ def analyse(results_dir, method: str = "era", band_hz: float | None = None) -> A
         notes.append("several loads act: each FRF divides by one load only, so it also contains the "
                      "response to the others")
     analysis = Analysis(record, dt, time_s, loads, excitation.kind, band_hz, probes, warnings=notes)
-    analysis.modes = merge_probe_modes(analysis)
+    analysis.modes = structure_modes(analysis, relative, start, method)
     return analysis
 
 
+def structure_modes(analysis: Analysis, relative: dict, start: int, method: str) -> list:
+    """The structure's modes from all probes at once: the poles are global, so one fit of every probe's
+    channels together uses all the data (each probe only sharpens the common f, ζ). One probe: its own
+    identification. Falls back to merging the per-probe lists if the joint fit fails."""
+    names = [n for n, p in analysis.probes.items() if p.identification is not None]
+    if len(names) == 1:
+        return merge_probe_modes(analysis)
+    if not names:
+        return []
+    channels = [f"{n}.{d}" for n in names for d in DIRECTIONS]
+    values = np.hstack([relative[n] for n in names])
+    try:
+        joint = identify(values, analysis.dt_s, start, analysis.time_s[0], method=method,
+                         band_hz=analysis.band_hz, channel_names=channels)
+    except (ValueError, np.linalg.LinAlgError) as exc:
+        analysis.warnings.append(f"joint fit of all probes failed ({exc}): per-probe modes merged instead")
+        return merge_probe_modes(analysis)
+    analysis.warnings.extend(f"all probes: {w}" for w in joint.warnings)
+    modes = []
+    for mode in joint.modes:
+        entry = mode.as_dict()
+        probe, direction = mode.direction.split(".")
+        entry["probe"], entry["direction"] = probe, direction
+        entry["seen_by_probes"] = sorted({c.split(".")[0] for c, a in mode.amplitude.items()
+                                          if a > 0.05 * max(mode.amplitude.values())})
+        entry["fit"] = "joint fit of all probes"
+        modes.append(entry)
+    return modes
+
+
 def merge_probe_modes(analysis: Analysis) -> list:
-    """One list of structural modes from all probes: modes of different probes within MERGE_SIGMAS
+    """One list of structural modes from per-probe lists: modes of different probes within MERGE_SIGMAS
     combined 1σ (or MERGE_RELATIVE) are the same mode; the estimate with the smallest 1σ represents it."""
     entries = []
     for name, probe in analysis.probes.items():
@@ -115,6 +145,7 @@ def merge_probe_modes(analysis: Analysis) -> list:
         entry = best[2].as_dict()
         entry["probe"] = best[1]
         entry["seen_by_probes"] = sorted(e[1] for e in group)
+        entry["fit"] = "per probe, merged"
         merged.append(entry)
     return merged
 

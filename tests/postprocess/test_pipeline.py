@@ -113,3 +113,26 @@ def test_free_decay_without_loads(tmp_path):
 def test_missing_history_is_a_clear_error(tmp_path):
     with pytest.raises(FileNotFoundError, match="history.h5"):
         run(tmp_path)
+
+
+def test_joint_fit_of_probes_sharpens_the_structure_modes(tmp_path):
+    # the 11 seed-like modes at 0.1 % noise from 5 s: one probe alone misses the 0.1 % limit for the
+    # weakest member of the 1.01/1.09/1.12 Hz triplet with this noise seed (0.115 %); a second probe
+    # with other mode shapes, fitted jointly (the poles are global), brings every mode within the limits
+    from postprocess.analysis import analyse
+    second = [syn.SyntheticMode(m.frequency_hz, m.damping_ratio, (m.shape[2], m.shape[0], m.shape[1]))
+              for m in syn.SEED_LIKE_MODES]
+    rec = syn.pluck_record({"a": syn.SEED_LIKE_MODES, "b": second}, record_s=5.0, noise_ratio=1e-3, seed=1)
+    analysis = analyse(syn.write_results_folder(tmp_path, rec))
+
+    def worst(found):
+        errs = [min(abs(f / m.frequency_hz - 1) for f in found) for m in syn.SEED_LIKE_MODES]
+        return max(errs)
+
+    joint = [m["frequency_hz"] for m in analysis.modes]
+    single = [m.frequency_hz for m in analysis.probes["a"].identification.modes]
+    assert len(joint) == 11 and all(m["fit"] == "joint fit of all probes" for m in analysis.modes)
+    assert worst(joint) <= 1e-3 < worst(single)
+    for true in syn.SEED_LIKE_MODES:
+        mode = min(analysis.modes, key=lambda m: abs(m["frequency_hz"] - true.frequency_hz))
+        assert abs(mode["damping_ratio"] / true.damping_ratio - 1) <= 0.10
