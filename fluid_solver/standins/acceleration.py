@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from coupler.solver_api import FluidSolver, InterfaceDescription
+
 
 class VelocityHistory:
     """Committed velocities v_n, v_{n-1} and step sizes; `acceleration(v_new, dt)` for the current step."""
@@ -29,3 +31,32 @@ class VelocityHistory:
 
     def commit(self, v_new: np.ndarray, dt: float) -> None:
         self.v_nm1, self.v_n, self.dt_prev = self.v_n, np.array(v_new, dtype=float), dt
+
+
+class VelocityDrivenFluid(FluidSolver):
+    """Base of the analytic fluids whose loads depend on the interface velocity and its time derivative:
+    keeps the velocity history (saved per step, committed on `commit`) so `solve` stays a pure function of
+    (state, input). Subclasses implement `nodal_forces(kinematics, acceleration) -> (n, 3)` [N]."""
+
+    def initialize(self, interface: InterfaceDescription, kinematics: np.ndarray) -> None:
+        self.interface = interface
+        self.n = interface.n_nodes
+        self.history = VelocityHistory(kinematics[:, 6:9])
+        self._last_velocity = kinematics[:, 6:9].copy()
+
+    def begin_step(self, t: float, dt: float) -> None:
+        self.dt = dt
+
+    def nodal_forces(self, kinematics: np.ndarray, acceleration: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
+    def solve(self, kinematics: np.ndarray) -> np.ndarray:
+        velocity = kinematics[:, 6:9]
+        loads = np.zeros((self.n, 6))
+        loads[:, 0:3] = self.nodal_forces(kinematics, self.history.acceleration(velocity, self.dt))
+        self._last_velocity = velocity.copy()
+        return loads
+
+    def commit(self) -> dict:
+        self.history.commit(self._last_velocity, self.dt)
+        return {}

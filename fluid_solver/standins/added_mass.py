@@ -3,39 +3,19 @@ from __future__ import annotations
 
 import numpy as np
 
-from coupler.solver_api import FluidSolver, InterfaceDescription, SolverContext
-from fluid_solver.standins.acceleration import VelocityHistory
+from coupler.solver_api import SolverContext
+from fluid_solver.standins.acceleration import VelocityDrivenFluid
 
 
-class AddedMassFluid(FluidSolver):
+class AddedMassFluid(VelocityDrivenFluid):
     """m_a [kg] and c_a [N s/m] per node, scalars or per axis (x, y, z)."""
 
     def __init__(self, added_mass, damping=0.0):
         self.m_a = np.broadcast_to(np.asarray(added_mass, dtype=float), (3,)).copy()
         self.c_a = np.broadcast_to(np.asarray(damping, dtype=float), (3,)).copy()
-        self.history: VelocityHistory | None = None
-        self.dt = None
-        self._last_velocity = None
-        self.n = 0
 
-    def initialize(self, interface: InterfaceDescription, kinematics: np.ndarray) -> None:
-        self.n = interface.n_nodes
-        self.history = VelocityHistory(kinematics[:, 6:9])
-
-    def begin_step(self, t: float, dt: float) -> None:
-        self.dt = dt
-
-    def solve(self, kinematics: np.ndarray) -> np.ndarray:
-        v = kinematics[:, 6:9]
-        a = self.history.acceleration(v, self.dt)
-        loads = np.zeros((self.n, 6))
-        loads[:, 0:3] = -self.m_a * a - self.c_a * v
-        self._last_velocity = v.copy()
-        return loads
-
-    def commit(self) -> dict:
-        self.history.commit(self._last_velocity, self.dt)
-        return {}
+    def nodal_forces(self, kinematics: np.ndarray, acceleration: np.ndarray) -> np.ndarray:
+        return -self.m_a * acceleration - self.c_a * kinematics[:, 6:9]
 
 
 def build(context: SolverContext) -> AddedMassFluid:

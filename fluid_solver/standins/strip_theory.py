@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from coupler.solver_api import FluidSolver, InterfaceDescription, SolverContext
-from fluid_solver.standins.acceleration import VelocityHistory
+from coupler.solver_api import InterfaceDescription, SolverContext
+from fluid_solver.standins.acceleration import VelocityDrivenFluid
 
 AXES = {"x": 0, "y": 1, "z": 2}
 
@@ -35,7 +35,7 @@ def node_tangents(interface: InterfaceDescription) -> np.ndarray:
     return np.divide(t, norm, out=np.zeros_like(t), where=norm > 0)
 
 
-class StripTheoryFluid(FluidSolver):
+class StripTheoryFluid(VelocityDrivenFluid):
     def __init__(self, density: float, added_mass_coefficient=1.0, drag_coefficient: float = 0.0,
                  wall_height: float = 0.0, wall_normal: str = "y"):
         self.rho = float(density)
@@ -45,15 +45,10 @@ class StripTheoryFluid(FluidSolver):
         self.wall_axis = AXES[wall_normal]
 
     def initialize(self, interface: InterfaceDescription, kinematics: np.ndarray) -> None:
-        self.interface = interface
-        self.n = interface.n_nodes
+        super().initialize(interface, kinematics)
         self.tangent = node_tangents(interface)
         self.diameter = interface.outer_diameters
         self.length = interface.tributary_lengths
-        self.history = VelocityHistory(kinematics[:, 6:9])
-
-    def begin_step(self, t: float, dt: float) -> None:
-        self.dt = dt
 
     def added_mass_coefficients(self, kinematics: np.ndarray) -> np.ndarray:
         if self.ca != "wall":
@@ -70,21 +65,13 @@ class StripTheoryFluid(FluidSolver):
         """(n,) m_a = C_a rho pi D^2/4 l [kg]."""
         return self.added_mass_coefficients(kinematics) * self.rho * np.pi * self.diameter ** 2 / 4 * self.length
 
-    def solve(self, kinematics: np.ndarray) -> np.ndarray:
-        v = kinematics[:, 6:9]
-        a_n = self.normal_part(self.history.acceleration(v, self.dt))
-        loads = np.zeros((self.n, 6))
-        loads[:, 0:3] = -self.added_mass_per_node(kinematics)[:, None] * a_n
+    def nodal_forces(self, kinematics: np.ndarray, acceleration: np.ndarray) -> np.ndarray:
+        forces = -self.added_mass_per_node(kinematics)[:, None] * self.normal_part(acceleration)
         if self.cd > 0:
-            v_n = self.normal_part(v)
+            v_n = self.normal_part(kinematics[:, 6:9])
             speed = np.linalg.norm(v_n, axis=1, keepdims=True)
-            loads[:, 0:3] -= 0.5 * self.rho * (self.diameter * self.length * self.cd)[:, None] * speed * v_n
-        self._last_velocity = v.copy()
-        return loads
-
-    def commit(self) -> dict:
-        self.history.commit(self._last_velocity, self.dt)
-        return {}
+            forces -= 0.5 * self.rho * (self.diameter * self.length * self.cd)[:, None] * speed * v_n
+        return forces
 
 
 def build(context: SolverContext) -> StripTheoryFluid:

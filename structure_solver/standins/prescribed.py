@@ -1,6 +1,6 @@
 """Prescribed rigid harmonic motion of a beam geometry (DESIGN §3, structure `prescribed`).
 
-x(t) = A sin(2 pi f t + phase) for every node; the fluid loads are recorded, not used. For verifying the
+x(t) = A sin(2 pi f t + phase) for every node; the fluid loads are recorded (by the coupler), not used. For verifying the
 fluid (e.g. the oscillating cylinder's added mass and damping).
 """
 from __future__ import annotations
@@ -19,7 +19,6 @@ class PrescribedMotion(StructureSolver):
         self.omega = 2 * np.pi * float(frequency)
         self.phase = float(phase)
         self.t_new = 0.0
-        self._force = np.zeros(3)
 
     def interface(self) -> InterfaceDescription:
         n = len(self.nodes)
@@ -39,8 +38,7 @@ class PrescribedMotion(StructureSolver):
         self.t_new = t + dt
 
     def solve(self, loads: np.ndarray) -> np.ndarray:
-        self._force = loads[:, 0:3].sum(axis=0)
-        return self.kinematics_at(self.t_new)
+        return self.kinematics_at(self.t_new)       # the loads are recorded by the coupler, not used
 
     def commit(self) -> dict:
         return {"probes/body/displacement": self.kinematics_at(self.t_new)[0, 0:3]}
