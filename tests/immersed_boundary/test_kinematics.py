@@ -1,6 +1,5 @@
 """Beam kinematics -> surface points: rigid motions are reproduced exactly (round-off tolerances)."""
 import numpy as np
-import pytest
 from scipy.spatial.transform import Rotation
 
 from ib_beams import polyline_beam

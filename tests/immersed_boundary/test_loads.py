@@ -1,7 +1,6 @@
 """Point forces -> beam-node loads: total force and total moment about any point are preserved exactly
 (round-off relative 1e-12), and the internal-fluid inertia has the right total."""
 import numpy as np
-import pytest
 
 from ib_beams import polyline_beam, straight_beam
 from fluid_solver.immersed_boundary import (StaggeredBox, ImmersedBody, generate_surface,
