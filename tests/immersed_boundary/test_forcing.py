@@ -90,3 +90,20 @@ def test_no_penetration_forces_only_the_normal_velocity():
         slips.append(np.max(np.abs(np.sum(deficit * normals, axis=1))))
     assert slips[0] > slips[1] > slips[2]
     assert slips[2] < 0.01 * np.linalg.norm(kinematics[0, 6:9])
+
+
+def test_points_outside_the_domain_are_not_forced():
+    """A beam poking out of a non-periodic domain: the points outside get no force (they have no fluid
+    to act on), the ones inside are forced as usual."""
+    box = StaggeredBox.uniform([0, 0, 0], [1, 1, 1], [16, 16, 16])
+    interface = straight_beam([0.5, 0.5, 0.3], [0.5, 0.5, 1.4], 4, 0.2)
+    surface = generate_surface(interface, box.h)
+    body = ImmersedBody(interface, surface, box, "roma3", forcing_iterations=3)
+    kinematics = np.zeros((5, 12))
+    kinematics[:, 6] = 0.3
+    body.move(kinematics)
+    result = body.force([np.zeros(box.face_shape(d)) for d in range(3)], DT)
+    outside = body.positions[:, 2] > 1.0
+    assert outside.any() and (~outside).any()
+    assert np.all(result.lagrangian_force[outside] == 0.0)
+    assert np.all(np.abs(result.lagrangian_force[~outside & (body.positions[:, 2] < 0.8), 0]) > 0.0)

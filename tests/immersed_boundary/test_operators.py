@@ -153,3 +153,21 @@ def test_owned_layout_matches_the_box_layout_on_owned_faces(periodic, rng):
         for d, spread in enumerate(ops.spread(F)):
             np.testing.assert_allclose(spread, whole_spread[d][lo_x:lo_x + n_x[d]], rtol=1e-13, atol=1e-13)
     np.testing.assert_allclose(total, owned_ops.interpolate(fields), rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("kernel", KERNELS)
+def test_interpolation_of_a_smooth_field_is_second_order(kernel, rng):
+    """Partition of unity and zero first moment make the interpolation error O(h^2) for smooth fields:
+    halving h divides the error by about 4 (asserted: 3.5 to 4.5, measured on a periodic sine field)."""
+    points = rng.uniform(0, 1, size=(400, 3))
+    errors = []
+    for n in (16, 32, 64):
+        box = StaggeredBox.uniform([0, 0, 0], [1, 1, 1], [n, n, n], (True, True, True))
+        ops = BoxOperators.build(box, points, np.full(400, box.h**2), kernel)
+        k = 2 * np.pi
+        fields = [face_field(box, d, lambda x, y, z: np.sin(k * x) * np.cos(k * y) * np.sin(k * z + 0.3))
+                  for d in range(3)]
+        exact = np.sin(k * points[:, 0]) * np.cos(k * points[:, 1]) * np.sin(k * points[:, 2] + 0.3)
+        errors.append(np.max(np.abs(ops.interpolate(fields) - exact[:, None])))
+    ratios = np.array(errors[:-1]) / np.array(errors[1:])
+    assert np.all((ratios > 3.5) & (ratios < 4.5)), ratios
