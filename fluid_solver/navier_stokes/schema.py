@@ -52,6 +52,8 @@ SCHEMA = {
                         "description": "SBDF2 (implicit viscous, extrapolated advection; SBDF1 first step) or SBDF1"},
         "max_cfl": {"type": "number", "exclusiveMinimum": 0, "default": 1.0,
                     "description": "advective CFL above which a warning is logged; the step fails above 4x"},
+        "body_force": dict(VECTOR3, description="constant volume force per unit mass [m/s^2] in the momentum "
+                                                "equation (e.g. to drive a periodic channel); default none"),
         "linear_solvers": {
             "type": "object", "additionalProperties": False, "default": {},
             "description": "PETSc options (every -ksp_* / -pc_* option), added to the defaults",

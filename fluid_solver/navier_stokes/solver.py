@@ -57,11 +57,14 @@ def _config_defaults(config: dict) -> dict:
 class NavierStokesSolver:
     """The fluid core. `comm` is the fluid group's mpi4py communicator (None: serial / PETSc's world)."""
 
-    def __init__(self, config: dict, comm=None, body_forcing=None):
+    def __init__(self, config: dict, comm=None, body_forcing=None, momentum_source=None):
         """config: the fluid section (keys of schema.py, SI units). body_forcing(solver, u_star, dt, a0):
         optional hook called after the viscous predictor with the three PETSc Vecs of u* [m/s] (owned faces),
         which it may modify in place before the projection: the immersed boundary sets u* to the body
-        velocity there; a body force f [m/s^2] corresponds to u* += f / a0 (a0 [1/s], the BDF coefficient)."""
+        velocity there (direct forcing). A volume force belongs in the predictor instead:
+        momentum_source(solver, t) -> three arrays (or one 3-vector) of acceleration [m/s^2] on the owned
+        faces at time t, added to the right-hand side of the implicit viscous step; `body_force` in the
+        config is the constant case."""
         cfg = _config_defaults(config)
         self.config = cfg
         levels = int(cfg["refinement"].get("levels", 0))
@@ -91,6 +94,13 @@ class NavierStokesSolver:
         self.patch = self.grid.base.patches[self.rank]
         self.scheme = cfg["advection"]
         self.body_forcing = body_forcing
+        self.momentum_source = momentum_source
+        if momentum_source is None and cfg.get("body_force") is not None:
+            g = np.asarray(cfg["body_force"], dtype=float)
+            if g.shape != (3,):
+                raise ValueError("body_force must be a 3-vector [m/s^2]")
+            if np.any(g != 0.0):
+                self.momentum_source = lambda solver, t, g=g: g
         self._touches = [[lay.first, lay.last], [True, True], [True, True]]
 
         # --- operators (assembled once) ---------------------------------------------------------------
@@ -345,11 +355,14 @@ class NavierStokesSolver:
         # implicit viscous predictor
         helm = self._helmholtz_solvers(a0)
         u_now = [self.u[d].getArray(readonly=True).copy() for d in range(3)]
+        source = None if self.momentum_source is None else self.momentum_source(self, self.t + dt)
         its_u = []
         for d in range(3):
             rhs = -a1 * u_now[d] + b0 * N_now[d]
             if not first:
                 rhs += -a2 * self.u_prev[d] + b1 * self.N_prev[d]
+            if source is not None:
+                rhs += source[d]
             if incremental:
                 self.G[d].mult(self.p, self._tmp_f[d])
                 rhs -= self._tmp_f[d].getArray(readonly=True)
