@@ -15,6 +15,7 @@ import time
 import numpy as np
 
 from postprocess import synthetic as syn
+from postprocess.frf import fft_peaks, h1_estimate
 from postprocess.identify import identify
 from postprocess.signals import classify_excitation
 
@@ -42,8 +43,25 @@ def errors(modes, ident_modes):
             return np.inf, np.inf
         used.add(i)
         worst_f = max(worst_f, err)
-        worst_z = max(worst_z, abs(found[i].damping_ratio / mode.damping_ratio - 1))
+        worst_z = max(worst_z, abs(found[i].damping_ratio / mode.damping_ratio - 1))   # NaN for FFT peaks
     return worst_f, worst_z
+
+
+class _Peak:
+    """An FFT peak as a 'mode': frequency only (plain peak picking gives no damping)."""
+
+    def __init__(self, frequency_hz):
+        self.frequency_hz, self.damping_ratio = frequency_hz, np.nan
+
+
+def fft_peak_modes(disp, loads, band_hz=3.5):
+    """The seed's method: peaks of the H1 magnitude, summed over the three directions, on the 1/T grid."""
+    freq = None
+    total = 0.0
+    for i in range(3):
+        freq, h1 = h1_estimate(disp[:, i], loads[:, 0], 0.005)
+        total = total + np.abs(h1)
+    return [_Peak(f) for f in fft_peaks(freq, total, band_hz, prominence=0.01)]
 
 
 def evaluate(case, length_s, noise, method, refine_fit, seeds):
@@ -52,9 +70,12 @@ def evaluate(case, length_s, noise, method, refine_fit, seeds):
         rec = syn.pluck_record({"probe": CASES[case]}, record_s=length_s, noise_ratio=noise, seed=seed)
         disp = rec.displacement_m["probe"]
         exc = classify_excitation(rec.loads_n)
-        ident = identify(disp - disp[0], 0.005, exc.free_start_index, rec.time_s[0], method=method,
-                         refine_fit=refine_fit)
-        ef, ez = errors(CASES[case], ident.modes)
+        if method == "fft":
+            found = fft_peak_modes(disp - disp[0], rec.loads_n["pluck"])
+        else:
+            found = identify(disp - disp[0], 0.005, exc.free_start_index, rec.time_s[0], method=method,
+                             refine_fit=refine_fit).modes
+        ef, ez = errors(CASES[case], found)
         worst_f, worst_z = max(worst_f, ef), max(worst_z, ez)
     return worst_f, worst_z
 
@@ -65,7 +86,10 @@ def main():
     parser.add_argument("--case", choices=sorted(CASES), default="seed11")
     parser.add_argument("--seeds", type=int, default=2)
     parser.add_argument("--lengths", default="2,3,4,5,6,8,10,15,20", help="record lengths [s]")
-    parser.add_argument("--methods", default="era+ml,lsce+ml,era,lsce")
+    parser.add_argument("--methods", default="era+ml,lsce+ml,era,lsce,fft",
+                        help="era/lsce: raw poles of the stabilisation diagram; +ml: with the maximum-"
+                             "likelihood refinement and split test (the default pipeline is era+ml); "
+                             "fft: plain peak picking on the H1 FFT (the seed's method)")
     args = parser.parse_args()
     lengths = [float(v) for v in args.lengths.split(",")]
     print(f"case {args.case} ({len(CASES[args.case])} modes), noise {args.noise:g} of RMS, {args.seeds} seeds, "
@@ -79,12 +103,14 @@ def main():
             ef, ez = evaluate(args.case, length, args.noise, base, refine_fit, args.seeds)
             ok = ef <= FREQUENCY_LIMIT and ez <= DAMPING_LIMIT
             passed.append(ok)
-            cells.append("missed" if not np.isfinite(ef) else f"{100 * ef:.3f}%/{100 * ez:.0f}%{'*' if ok else ' '}")
+            ztext = "no ζ" if np.isnan(ez) else f"{100 * ez:.0f}%"
+            cells.append("missed" if not np.isfinite(ef) else f"{100 * ef:.3f}%/{ztext}{'*' if ok else ' '}")
         cost = (time.perf_counter() - start) / (len(lengths) * args.seeds)
         minimum = next((lengths[i] for i in range(len(lengths)) if all(passed[i:])), None)
         text = f"{minimum:g} s (FFT bin {1 / minimum:.3f} Hz)" if minimum else "not reached"
         print(f"{method:>9} " + " ".join(f"{c:>14}" for c in cells) + f"   {text}   {cost:.1f} s", flush=True)
-    print("cells: max frequency error / max damping error over the modes; * = both within the limits")
+    print("cells: max frequency error / max damping error over the modes; * = both within the limits; "
+          "missed = a true mode had no estimate within 1 %")
 
 
 if __name__ == "__main__":

@@ -38,6 +38,7 @@ class IdentifiedMode:
     amplitude: dict            # direction/channel name -> amplitude at the segment start [channel units]
     direction: str             # channel with the largest amplitude
     confidence: str = "high"   # high | medium | low (rules in `_confidence`)
+    confidence_reason: str = ""
     separated: bool = True
     below_fft_bin: bool = False    # a neighbour is closer than 1/T: an FFT of this record merges them
     warnings: list = field(default_factory=list)
@@ -45,7 +46,8 @@ class IdentifiedMode:
     def as_dict(self) -> dict:
         return {"frequency_hz": self.frequency_hz, "damping_ratio": self.damping_ratio,
                 "frequency_std_hz": self.frequency_std_hz, "damping_ratio_std": self.damping_ratio_std,
-                "confidence": self.confidence, "stability": self.stability,
+                "confidence": self.confidence, "confidence_reason": self.confidence_reason,
+                "stability": self.stability,
                 "significance_chi2": self.significance, "direction": self.direction,
                 "amplitude": self.amplitude, "separated": self.separated,
                 "closer_than_fft_bin": self.below_fft_bin, "warnings": list(self.warnings)}
@@ -65,19 +67,21 @@ class Identification:
     warnings: list = field(default_factory=list)
 
 
-def _confidence(mode: IdentifiedMode) -> str:
-    """From the standard uncertainties of the maximum-likelihood fit:
+def _confidence(mode: IdentifiedMode) -> tuple[str, str]:
+    """(label, reason) from the standard uncertainties of the maximum-likelihood fit:
     high: 1σ better than 0.1 % in f and 10 % in ζ, and separated from its neighbours;
     low: not separated, or ζ uncertain by more than 30 %, or f by more than 1 %;
     medium otherwise. (`stability`, the share of ERA/LSCE model orders that found the pole, is reported
     beside it but not used: modes resolved by the split test are never seen by ERA.)"""
     rel_f = mode.frequency_std_hz / mode.frequency_hz
     rel_z = mode.damping_ratio_std / mode.damping_ratio
-    if not mode.separated or rel_z > 0.3 or rel_f > 0.01:
-        return "low"
+    if not mode.separated:
+        return "low", "not separated from a neighbouring mode"
+    if rel_z > 0.3 or rel_f > 0.01:
+        return "low", f"1σ is {100 * rel_f:.2g} % of f and {100 * rel_z:.2g} % of ζ"
     if rel_f < 1e-3 and rel_z < 0.1:
-        return "high"
-    return "medium"
+        return "high", f"1σ is {100 * rel_f:.2g} % of f and {100 * rel_z:.2g} % of ζ"
+    return "medium", f"1σ is {100 * rel_f:.2g} % of f and {100 * rel_z:.2g} % of ζ"
 
 
 def _fit_and_prune(values, dt_s, freq, zeta, band_hz, passes=1, noise_psd_factor=1.0):
@@ -208,7 +212,7 @@ def identify(values: np.ndarray, dt_s: float, start_index: int = 0, start_time_s
     if fit is not None:
         _check_separation(modes, fit, length_s)
     for mode in modes:
-        mode.confidence = _confidence(mode) if fit is not None else "unrefined"
+        mode.confidence, mode.confidence_reason = _confidence(mode) if fit is not None else ("unrefined", "")
         warnings_out.extend(w for w in mode.warnings if w not in warnings_out)
     offset = fit.offset if fit is not None else np.zeros(int(live.sum()))
     return Identification(modes, method + ("+ml" if refine_fit else ""), band_hz, segment_start_s,
