@@ -52,18 +52,21 @@ def best_of(function, repeats):
 def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--quick", action="store_true", help="only 10^3 and 10^4 points")
+    parser.add_argument("--layout", choices=("box", "owned"), default="owned",
+                        help="face layout: owned (as the NS solver stores faces, default) or box")
     args = parser.parse_args()
     sizes = [1_000, 10_000] + ([] if args.quick else [200_000])
     # the machine is shared: the load average tells how far the figures are from a quiet core
-    print(f"load average at start: {os.getloadavg()[0]:.2f} (cores: {os.cpu_count()})")
+    print(f"load average at start: {os.getloadavg()[0]:.2f} (cores: {os.cpu_count()}), layout {args.layout}")
     print(f"{'points':>8} {'kernel':>8} {'cells':>10} {'nnz(J)':>10} {'build [s]':>10} {'build/pt [us]':>13} "
           f"{'iter [s]':>10} {'iter/pt [us]':>12}")
     for n in sizes:
         box, surface, positions, velocities = case(n)
-        u = [np.zeros(box.face_shape(d)) for d in range(3)]
+        u = [np.zeros(box.face_shape(d) if args.layout == "box" else box.owned_face_shape(d)) for d in range(3)]
         repeats = 3 if n <= 10_000 else 2
         for kernel in ("roma3", "peskin4"):
-            build, ops = best_of(lambda: BoxOperators.build(box, positions, surface.area, kernel), repeats)
+            build, ops = best_of(lambda: BoxOperators.build(box, positions, surface.area, kernel, args.layout),
+                                 repeats)
             iterations = 4
             apply, _ = best_of(lambda: multi_direct_forcing(u, 1e-3, ops, velocities, iterations), repeats)
             # N_f iterations cost N_f (interpolate + spread) + 1 final interpolation: per iteration ~ apply/N_f
