@@ -49,9 +49,12 @@ def face_value(phi_m1, phi_0, phi_p1, phi_p2, vel, scheme: str):
     """Transported value on the face between phi_0 and phi_p1, upwinded by the sign of vel."""
     if scheme == "central":
         return 0.5 * (phi_0 + phi_p1)
-    pos = _limited(phi_m1, phi_0, phi_p1, scheme)
-    neg = _limited(phi_p2, phi_p1, phi_0, scheme)
-    return np.where(vel >= 0.0, pos, neg)
+    # pick the upwind stencil first, then reconstruct once (half the work of reconstructing both sides)
+    pos = vel >= 0.0
+    far = np.where(pos, phi_m1, phi_p2)
+    up = np.where(pos, phi_0, phi_p1)
+    down = np.where(pos, phi_p1, phi_0)
+    return _limited(far, up, down, scheme)
 
 
 def _slices(d: int, spans: dict, nc, g: int):

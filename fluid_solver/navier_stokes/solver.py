@@ -191,6 +191,18 @@ class NavierStokesSolver:
         shape = self.layout.owned_face_box(d)[1]
         return tuple(slice(0, n) for n in shape)
 
+    # -- views for the immersed-boundary library ----------------------------------------------------------
+    def owned_face_box(self, d: int):
+        """(lo, shape) of this rank's faces of component d in global face indices: face (i, j, k) sits at
+        x0 + (i, j + 1/2, k + 1/2) dx for d = 0 (and likewise). On a periodic axis d the last face (= face 0)
+        is not stored, so shape[d] = n there."""
+        return self.layout.owned_face_box(d)
+
+    def face_array(self, vec, d: int) -> np.ndarray:
+        """Writable numpy view (owned face box shape, C order) of a face Vec of component d, e.g. of u*
+        inside the body_forcing hook (petsc4py getArray shares the Vec's memory: writes go straight in)."""
+        return vec.getArray().reshape(self.layout.owned_face_box(d)[1])
+
     # -- coordinates and initial conditions ------------------------------------------------------------
     def face_coordinates(self, d: int):
         """Broadcastable coordinate arrays [m] of the owned faces of component d."""

@@ -54,3 +54,11 @@ def test_cavity_re100_through_the_cli(tmp_path):
         vel = h[f"fluid/probes/{name}/velocity"][-1]
         value = vel[0] if name.startswith("u") else vel[1]
         assert abs(value - ref) < 0.006, (name, value, ref)
+
+
+def test_two_fluid_ranks_through_the_cli_match_one(tmp_path):
+    one = fsi_run("taylor_green.yaml", tmp_path / "one", "time.end=0.125")
+    two = fsi_run("taylor_green.yaml", tmp_path / "two", "time.end=0.125", "fluid.ranks=2")
+    a, b = one["fluid/probes/quarter/velocity"][:], two["fluid/probes/quarter/velocity"][:]
+    assert a.shape == b.shape == (10, 3)
+    assert np.abs(a - b).max() < 1e-10          # solver tolerance (rtol 1e-10); measured 4e-15

@@ -141,7 +141,9 @@ def test_body_forcing_hook_acts_on_u_star_before_the_projection():
 
     def forcing(solver, u_star, dt, a0):
         calls.append((dt, a0))
-        u_star[0].shift(2.0 / a0)           # f = 2 m/s^2 along x
+        ux = solver.face_array(u_star[0], 0)     # numpy view in the owned face-box shape
+        assert ux.shape == solver.owned_face_box(0)[1]
+        ux += 2.0 / a0                           # f = 2 m/s^2 along x
         u_star[1].array[:] += 0.1 * np.random.default_rng(len(calls)).standard_normal(u_star[1].getLocalSize())
 
     cfg = box(boundaries=PERIODIC, initial_condition={"type": "uniform", "velocity": [0.5, 0, 0]})
