@@ -396,6 +396,9 @@ class NavierStokesSolver:
         self._rhs_p.scale(-a0)
         if not incremental:
             self.phi.copy(self.p)   # warm start from the previous pressure
+        # Chorin: warm start from the previous pressure. Incremental: zero guess. The previous increment
+        # saves ~1 of 8 iterations on smooth flows but is a bad guess when the increments decay (start-up
+        # transients, steady states): the initial residual then exceeds |rhs| by orders of magnitude.
         its_p = self.pressure_ksp.solve(self._rhs_p, self.phi, warm_start=not incremental)
         for d in range(3):
             self.G[d].mult(self.phi, self._tmp_f[d])
@@ -429,6 +432,7 @@ class NavierStokesSolver:
         return {
             "u": [v.getArray(readonly=True).copy() for v in self.u],
             "p": self.p.getArray(readonly=True).copy(),
+            "phi": self.phi.getArray(readonly=True).copy(),     # the warm start: part of the state
             "u_prev": None if self.u_prev is None else [a.copy() for a in self.u_prev],
             "N_prev": None if self.N_prev is None else [a.copy() for a in self.N_prev],
             "dt_prev": self.dt_prev, "t": self.t, "steps": self.steps,
@@ -438,6 +442,7 @@ class NavierStokesSolver:
         for d in range(3):
             self.u[d].setArray(s["u"][d])
         self.p.setArray(s["p"])
+        self.phi.setArray(s["phi"])
         self.u_prev = None if s["u_prev"] is None else [a.copy() for a in s["u_prev"]]
         self.N_prev = None if s["N_prev"] is None else [a.copy() for a in s["N_prev"]]
         self.dt_prev, self.t, self.steps = s["dt_prev"], s["t"], s["steps"]
