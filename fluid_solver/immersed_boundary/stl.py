@@ -2,8 +2,9 @@
 
 `write_stl` writes a surface's faceted physical geometry (binary STL). `surface_from_stl` turns any
 triangulated body into Lagrangian points: one point per triangle centroid with the triangle's area as its
-weight, after splitting every triangle whose longest edge exceeds `spacing` into n^2 congruent triangles
-(n = ceil(longest edge / spacing)), so the points are about one grid spacing apart or closer. Each point is
+weight, after splitting every triangle larger than `spacing` into n^2 congruent triangles, n = ceil(size /
+spacing) with size = max(sqrt(area), longest edge / 2), so each point stands for about spacing^2 of
+surface or less (triangles already smaller are kept, not merged). Each point is
 attached to the nearest beam element (distance to the segment), which gives its element, xi and offset.
 """
 from __future__ import annotations
@@ -55,7 +56,10 @@ def resample_triangles(vertices: np.ndarray, triangles: np.ndarray, spacing: flo
     else:
         longest = np.max(np.stack([np.linalg.norm(b - a, axis=1), np.linalg.norm(c - b, axis=1),
                                    np.linalg.norm(a - c, axis=1)]), axis=0)
-        n_split = np.maximum(1, np.ceil(longest / spacing)).astype(np.int64)
+        # one point should stand for at most about spacing^2 of surface (the density of the generated tube),
+        # and no sliver may leave a gap wider than about two spacings along its long edge
+        size = np.maximum(np.sqrt(area), 0.5 * longest)
+        n_split = np.maximum(1, np.ceil(size / spacing * (1.0 - 1e-9))).astype(np.int64)
     points, areas, normals, parent = [], [], [], []
     for n in np.unique(n_split):            # loop over a few split levels, each vectorised over its triangles
         group = np.flatnonzero(n_split == n)
@@ -70,16 +74,23 @@ def resample_triangles(vertices: np.ndarray, triangles: np.ndarray, spacing: flo
 
 
 def attach_to_beam(points: np.ndarray, coordinates: np.ndarray, elements: np.ndarray):
-    """Nearest element (m,), xi (m,) in [0, 1] and offset (m, 3) [m] of each point (chunked over points)."""
+    """Nearest element (m,), xi (m,) in [0, 1] and offset (m, 3) [m] of each point (chunked over points).
+
+    Distances to all segments by matrix products (no (points x elements x 3) temporaries): with
+    p = (x - a).t the unclipped axial coordinate and s = clip(p, 0, L), |x - a - s t|^2 = |x - a|^2 - 2 s p + s^2.
+    """
     start, tangent, length, _, _ = element_geometry(coordinates, elements)
+    start_along = np.sum(start * tangent, axis=1)
+    start_sq = np.sum(start * start, axis=1)
     element = np.empty(points.shape[0], dtype=np.int64)
     xi = np.empty(points.shape[0])
     for first in range(0, points.shape[0], _ATTACH_CHUNK):
         chunk = points[first:first + _ATTACH_CHUNK]
-        relative = chunk[:, None, :] - start[None, :, :]                  # (c, e, 3)
-        s = np.clip(np.einsum("cek,ek->ce", relative, tangent), 0.0, length[None, :])
-        distance = np.linalg.norm(relative - s[:, :, None] * tangent[None, :, :], axis=2)
-        best = np.argmin(distance, axis=1)
+        along = chunk @ tangent.T - start_along[None, :]                      # (c, e)
+        relative_sq = np.sum(chunk * chunk, axis=1)[:, None] - 2.0 * chunk @ start.T + start_sq[None, :]
+        s = np.clip(along, 0.0, length[None, :])
+        distance_sq = relative_sq - 2.0 * s * along + s * s
+        best = np.argmin(distance_sq, axis=1)
         element[first:first + _ATTACH_CHUNK] = best
         xi[first:first + _ATTACH_CHUNK] = s[np.arange(chunk.shape[0]), best] / length[best]
     centre = start[element] + (xi * length[element])[:, None] * tangent[element]

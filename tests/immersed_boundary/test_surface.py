@@ -83,6 +83,8 @@ def test_stl_round_trip(tmp_path):
     # resampling to a finer spacing splits triangles but keeps the area exactly
     fine = surface_from_stl(path, beam, spacing=0.02)
     assert fine.n_points > 4 * from_stl.n_points
+    assert fine.area.max() <= 0.02**2 * (1 + 1e-9)          # each point stands for at most spacing^2
+    assert surface_from_stl(path, beam, spacing=0.2).n_points == from_stl.n_points   # small ones kept
     assert fine.total_area == pytest.approx(from_stl.total_area, rel=1e-12)
     assert np.all(np.sum(fine.normal * fine.offset, axis=1) > -1e-9)      # normals point outward
     # xi in [0, 1] and offsets consistent with the attached element
