@@ -107,3 +107,17 @@ def test_points_outside_the_domain_are_not_forced():
     assert outside.any() and (~outside).any()
     assert np.all(result.lagrangian_force[outside] == 0.0)
     assert np.all(np.abs(result.lagrangian_force[~outside & (body.positions[:, 2] < 0.8), 0]) > 0.0)
+
+
+def test_body_vtu_carries_the_point_forces(tmp_path):
+    import meshio
+    from fluid_solver.immersed_boundary.output import write_body_vtu
+    box, interface, surface, kinematics, _ = moving_cylinder("roma3")
+    body = ImmersedBody(interface, surface, box, "roma3", forcing_iterations=2)
+    body.move(kinematics)
+    result = body.force([np.zeros(box.face_shape(d)) for d in range(3)], DT)
+    write_body_vtu(tmp_path / "body.vtu", body, 1025.0)
+    mesh = meshio.read(tmp_path / "body.vtu")
+    expected = -1025.0 * result.lagrangian_force * body.operators.lagrangian_volume[:, None]
+    np.testing.assert_allclose(mesh.point_data["force"], expected, rtol=1e-12)
+    np.testing.assert_allclose(mesh.points, body.positions)

@@ -129,3 +129,16 @@ def test_bend_surface_area_is_that_of_the_union_of_the_tubes():
     inside_second = (y > 1e-9) & (y < 1.0 - 1e-9) & (np.hypot(x - 1.0, z) < R * (1 - 1e-6))
     assert not np.any(inside_first | inside_second)
     assert surface.faceted_area() == pytest.approx(exact, rel=0.01)    # the STL is trimmed the same way
+
+
+def test_points_vtu_round_trip(tmp_path):
+    import meshio
+    from fluid_solver.immersed_boundary.output import write_points_vtu
+    beam = straight_beam([0, 0, 0], [1, 0, 0], 2, 0.2)
+    surface = generate_surface(beam, 0.05)
+    write_points_vtu(tmp_path / "points.vtu", surface.reference_positions,
+                     {"area": surface.area, "normal": surface.normal})
+    mesh = meshio.read(tmp_path / "points.vtu")
+    np.testing.assert_allclose(mesh.points, surface.reference_positions)
+    np.testing.assert_allclose(mesh.point_data["area"], surface.area)
+    np.testing.assert_allclose(mesh.point_data["normal"], surface.normal)
