@@ -62,3 +62,36 @@ def test_two_fluid_ranks_through_the_cli_match_one(tmp_path):
     a, b = one["fluid/probes/quarter/velocity"][:], two["fluid/probes/quarter/velocity"][:]
     assert a.shape == b.shape == (10, 3)
     assert np.abs(a - b).max() < 1e-10          # solver tolerance (rtol 1e-10); measured 4e-15
+
+
+def test_structure_present_gets_zero_loads_until_the_ib_is_coupled(tmp_path):
+    case = tmp_path / "osc_ns.yaml"
+    case.write_text("""\
+case: osc_ns
+time: {dt: 0.01, end: 0.1}
+coupling: {scheme: implicit, max_iterations: 5}
+fluid:
+  solver: navier_stokes
+  density: 1000.0
+  viscosity: 1.0e-3
+  domain: {lower: [-0.5, -0.5, -0.5], upper: [0.5, 0.5, 0.5]}
+  base_cells: [8, 8, 8]
+  boundaries: {x_min: outflow, x_max: outflow, y_min: wall, y_max: outflow, z_min: outflow, z_max: outflow}
+  probes: [{name: c, point: [0.0, 0.0, 0.0]}]
+structure:
+  solver: oscillator
+  mass: 7.3
+  stiffness: 2900.0
+  initial_displacement: [0.01, 0, 0]
+output: {dir: results/osc_ns}
+""")
+    cmd = [sys.executable, "-m", "coupler.cli", "run", str(case), "--output", str(tmp_path / "out")]
+    env = dict(os.environ, PYTHONPATH=str(ROOT), OMP_NUM_THREADS="1")
+    proc = subprocess.run(cmd, env=env, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    with h5py.File(tmp_path / "out" / "history.h5", "r") as h:
+        assert h["time"].shape == (10,)
+        assert np.all(h["interface/force_total"][:] == 0.0)
+        assert np.allclose(h["fluid/probes/c/velocity"][:], 0.0)      # fluid at rest stays at rest
+    log = (tmp_path / "out" / "log.txt").read_text()
+    assert "immersed boundary is not coupled yet" in log
