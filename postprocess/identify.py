@@ -74,7 +74,8 @@ def _confidence(mode: IdentifiedMode) -> tuple[str, str]:
     medium otherwise. (`stability`, the share of ERA/LSCE model orders that found the pole, is reported
     beside it but not used: modes resolved by the split test are never seen by ERA.)"""
     rel_f = mode.frequency_std_hz / mode.frequency_hz
-    rel_z = mode.damping_ratio_std / mode.damping_ratio
+    # relative to max(|ζ|, 1e-4): an undamped mode's ζ ≈ 0 ± 1e-8 is well determined
+    rel_z = mode.damping_ratio_std / max(abs(mode.damping_ratio), 1e-4)
     if not mode.separated:
         return "low", "not separated from a neighbouring mode"
     if rel_z > 0.3 or rel_f > 0.01:
@@ -89,9 +90,7 @@ def _fit_and_prune(values, dt_s, freq, zeta, band_hz, passes=1, noise_psd_factor
     band or duplicate a neighbour (two candidates converged onto one mode); refit until none is dropped."""
     threshold = significance_threshold(values.shape[1])
     fit = None
-    for _ in range(max(1, freq.size)):
-        if freq.size == 0:
-            return None, freq, zeta
+    while freq.size:
         fit = refine(values, dt_s, freq, zeta, band_hz, passes=passes, noise_psd_factor=noise_psd_factor)
         f, z = fit.frequency_hz, fit.damping_ratio
         drop = (fit.significance < threshold) | (z >= 0.99 * DAMPING_BOUNDS[1]) | (f > band_hz)
@@ -100,8 +99,8 @@ def _fit_and_prune(values, dt_s, freq, zeta, band_hz, passes=1, noise_psd_factor
             drop[i if fit.significance[i] < fit.significance[i + 1] else i + 1] = True
         if not drop.any():
             return fit, f, z
-        freq, zeta = f[~drop], z[~drop]
-    return fit, fit.frequency_hz, fit.damping_ratio
+        freq, zeta = f[~drop], z[~drop]     # strictly fewer modes each round: the loop ends
+    return None, freq, zeta
 
 
 def _candidates(values, dt_s, band_hz, method, stride, max_order):
@@ -121,42 +120,44 @@ def _ssr(fit_values, dt_s, freq, zeta):
 
 
 def _split_modes(raw, dt_s, fit, freq, zeta, band_hz):
-    """Test every mode for being an unresolved pair: split it into two a quarter of an FFT bin apart,
-    refit, and keep the split when both halves are significant and the likelihood-ratio test
-    (ΔSSR/σ² over the 2 + 2m added parameters, false-alarm 1e-6) accepts it.
+    """Test every mode for being an unresolved pair: split it into two a quarter of an FFT bin apart and
+    keep the split when the refitted pair survives pruning and the likelihood-ratio test (ΔSSR/σ² over
+    the 2 + 2m added parameters, false-alarm 1e-6) accepts it.
 
-    The candidate stage (ERA/LSCE) returns one pole for two modes much closer than 1/T; this is the step
-    that resolves pairs like the seed's 2.21/2.23 Hz from a 5 s record.
+    The candidate stage (ERA/LSCE) returns one pole for two modes much closer than 1/T; this step resolves
+    pairs like the seed's 2.21/2.23 Hz from a 5 s record. Best first: every mode's split is screened with
+    only its two halves free (cheap), the most promising is refitted fully, and the screen is redone on
+    the new model — a model still missing a mode distorts its neighbours, so order matters.
     """
     if fit is None:
         return fit, freq, zeta
     n, m = raw.shape
-    length_s = n * dt_s
     threshold = float(stats.chi2.isf(1e-6, 2 + 2 * m))
-    delta = 0.25 / length_s
-    tested: list = []      # frequencies already tried (modes move a little at every refit)
+    delta = 0.25 / (n * dt_s)
+    rejected: list = []          # modes whose full split failed since the model last changed
     while True:
-        untested = [i for i in range(freq.size) if not any(abs(freq[i] - v) < 0.2 * delta for v in tested)]
-        if not untested:
-            return fit, freq, zeta
-        i = untested[0]
-        tested.append(freq[i])
         ssr_before = _ssr(raw, dt_s, freq, zeta)
         noise2 = ssr_before / max(1, n - 2 * freq.size - 1)
-        trial_f = np.concatenate([np.delete(freq, i), [freq[i] - delta, freq[i] + delta]])
-        trial_z = np.concatenate([np.delete(zeta, i), [zeta[i], zeta[i]]])
-        # screen with only the two halves free; the full refit runs only for a promising split
-        f_loc, z_loc, ssr_loc = local_fit(raw, dt_s, trial_f, trial_z, [freq.size - 1, freq.size], band_hz)
-        if float(np.sum((ssr_before - ssr_loc) / noise2)) <= threshold:
-            continue
-        new_fit, f2, z2 = _fit_and_prune(raw, dt_s, f_loc, z_loc, band_hz)
-        if new_fit is None or f2.size <= freq.size:
-            continue
-        gain = float(np.sum((ssr_before - _ssr(raw, dt_s, f2, z2)) / noise2))
-        if gain > threshold:
-            fit, freq, zeta = new_fit, f2, z2
-            tested = [v for v in tested if np.min(np.abs(freq - v)) < 0.2 * delta]
-            tested.extend(freq[np.abs(freq - tested[-1]) < 2 * delta] if tested else [])
+        screened = []
+        for i in range(freq.size):          # K small fits of 4 parameters each
+            if any(abs(freq[i] - v) < 0.2 * delta for v in rejected):
+                continue
+            trial_f = np.concatenate([np.delete(freq, i), [freq[i] - delta, freq[i] + delta]])
+            trial_z = np.concatenate([np.delete(zeta, i), [zeta[i], zeta[i]]])
+            f_loc, z_loc, ssr_loc = local_fit(raw, dt_s, trial_f, trial_z, [freq.size - 1, freq.size], band_hz)
+            gain = float(np.sum((ssr_before - ssr_loc) / noise2))
+            if gain > threshold:
+                screened.append((gain, i, f_loc, z_loc))
+        for gain, i, f_loc, z_loc in sorted(screened, key=lambda e: -e[0]):
+            new_fit, f2, z2 = _fit_and_prune(raw, dt_s, f_loc, z_loc, band_hz)
+            if new_fit is not None and f2.size > freq.size and \
+                    float(np.sum((ssr_before - _ssr(raw, dt_s, f2, z2)) / noise2)) > threshold:
+                fit, freq, zeta = new_fit, f2, z2
+                rejected = []
+                break
+            rejected.append(freq[i])
+        else:
+            return fit, freq, zeta
 
 
 def identify(values: np.ndarray, dt_s: float, start_index: int = 0, start_time_s: float = 0.0,
@@ -211,6 +212,10 @@ def identify(values: np.ndarray, dt_s: float, start_index: int = 0, start_time_s
     warnings_out: list = []
     if fit is not None:
         _check_separation(modes, fit, length_s)
+        for mode in modes:
+            if mode.damping_ratio < -3 * mode.damping_ratio_std:
+                mode.warnings.append(f"mode at {mode.frequency_hz:.4f} Hz grows (ζ = {mode.damping_ratio:.2e} ± "
+                                     f"{mode.damping_ratio_std:.1e}): self-excited or numerically unstable")
     for mode in modes:
         mode.confidence, mode.confidence_reason = _confidence(mode) if fit is not None else ("unrefined", "")
         warnings_out.extend(w for w in mode.warnings if w not in warnings_out)

@@ -15,8 +15,11 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import optimize, stats
 
-#: damping ratios allowed in the fit: a pluck test identifies underdamped modes only
-DAMPING_BOUNDS = (1e-6, 0.5)
+#: damping ratios allowed in the fit: underdamped modes, and very slightly negative values so that an undamped
+#: mode (Newmark's average acceleration adds no numerical damping) is not pinned at a bound, which would
+#: bias it and invalidate its covariance (a wider negative range lets split trials run off to growing
+#: exponentials); a clearly negative ζ is reported with a warning
+DAMPING_BOUNDS = (-1e-4, 0.5)
 
 
 @dataclass
@@ -81,25 +84,28 @@ class _Projection:
         self._update(params)
         return (self.data - self._q @ (self._q.T @ self.data)).ravel()
 
-    def jacobian(self, params):
+    def jacobian(self, params, columns=None):
+        """(n·m, len(columns)) Jacobian; columns: parameter indices (default all)."""
         self._update(params)
         k = params.size // 2
-        f, zeta = params[:k], params[k:]
-        omega = 2.0 * np.pi * f
+        columns = np.arange(2 * k) if columns is None else np.asarray(columns)
+        mode = columns % k                      # parameter j is f (j < k) or ζ (j >= k) of mode j mod k
+        is_f = columns < k
+        omega = 2.0 * np.pi * params[mode]
+        zeta = params[k + mode]
         root = np.sqrt(1.0 - zeta**2)
-        cos_col, sin_col = self._cols[:, 0:2 * k:2], self._cols[:, 1:2 * k:2]
+        # σ = ζω, ω_d = ω√(1−ζ²): their derivatives with respect to f or ζ
+        d_sigma = np.where(is_f, 2.0 * np.pi * zeta, omega)
+        d_omega_d = np.where(is_f, 2.0 * np.pi * root, -omega * zeta / root)
+        cos_col, sin_col = self._cols[:, 2 * mode], self._cols[:, 2 * mode + 1]
         # d(decay·cos)/dθ = −t (dσ decay·cos + dω_d decay·sin); d(decay·sin)/dθ = −t (dσ decay·sin − dω_d decay·cos)
-        d_sigma = np.concatenate([2.0 * np.pi * zeta, omega])              # σ = ζω
-        d_omega_d = np.concatenate([2.0 * np.pi * root, -omega * zeta / root])   # ω_d = ω√(1−ζ²)
-        cos2, sin2 = np.tile(cos_col, 2), np.tile(sin_col, 2)             # column j ↔ parameter j
         t = self.t[:, None]
-        d_cos = -t * (d_sigma * cos2 + d_omega_d * sin2)
-        d_sin = -t * (d_sigma * sin2 - d_omega_d * cos2)
-        a = np.tile(self._coef[0:2 * k:2], (2, 1))                        # (2K, m) amplitudes of each column
-        b = np.tile(self._coef[1:2 * k:2], (2, 1))
-        deriv = d_cos.T[:, :, None] * a[:, None, :] + d_sin.T[:, :, None] * b[:, None, :]   # (2K, n, m)
+        d_cos = -t * (d_sigma * cos_col + d_omega_d * sin_col)
+        d_sin = -t * (d_sigma * sin_col - d_omega_d * cos_col)
+        a, b = self._coef[2 * mode], self._coef[2 * mode + 1]          # (J, m) amplitudes of the columns
+        deriv = d_cos.T[:, :, None] * a[:, None, :] + d_sin.T[:, :, None] * b[:, None, :]   # (J, n, m)
         deriv -= self._q @ (self._q.T @ deriv)       # P⊥ applied to every parameter's (n, m) block
-        return -deriv.reshape(2 * k, -1).T
+        return -deriv.reshape(columns.size, -1).T
 
 
 def refine(values: np.ndarray, dt_s: float, frequency_hz, damping_ratio, band_hz: float,
@@ -143,7 +149,8 @@ def refine(values: np.ndarray, dt_s: float, frequency_hz, damping_ratio, band_hz
     jac = result.jac
     cov = sigma2 * np.linalg.pinv(jac.T @ jac)
     std = np.sqrt(np.clip(np.diag(cov), 0.0, None))
-    corr = cov / np.outer(std + 1e-300, std + 1e-300)
+    safe = np.where(std > 0.0, std, 1.0)        # noise-free data: zero variance, zero correlation
+    corr = cov / np.outer(safe, safe)
 
     # amplitudes and their significance from the linear sub-problem at the optimum
     cols = basis(params, t)
@@ -190,7 +197,7 @@ def local_fit(values: np.ndarray, dt_s: float, frequency_hz, damping_ratio, free
 
     result = optimize.least_squares(lambda sub: problem.residual(full(sub)),
                                     np.clip(params[index], lower * (1 + 1e-9), upper * (1 - 1e-9)),
-                                    jac=lambda sub: problem.jacobian(full(sub))[:, index], bounds=(lower, upper),
+                                    jac=lambda sub: problem.jacobian(full(sub), index), bounds=(lower, upper),
                                     x_scale="jac", method="trf", xtol=1e-8, ftol=1e-8, gtol=1e-8)
     p = full(result.x)
     ssr = np.sum((result.fun.reshape(values.shape) * scale) ** 2, axis=0)

@@ -72,27 +72,82 @@ def _fmt(value, digits=3):
     return "—" if value is None or not np.isfinite(value) else f"{value:.{digits}f}"
 
 
+#: vacuum eigenfrequencies closer than this (relative) are one repeated eigenvalue (a straight pipe's
+#: two bending planes): any response shows them as one pole, so the table lists them once
+REPEATED_RELATIVE = 1e-5
+
+
+def unique_vacuum(frequencies) -> list:
+    """[(frequency [Hz], multiplicity)] with repeated eigenvalues merged."""
+    out: list = []
+    for f in sorted(frequencies):
+        if out and abs(f - out[-1][0]) <= REPEATED_RELATIVE * f:
+            out[-1] = (out[-1][0], out[-1][1] + 1)
+        else:
+            out.append((f, 1))
+    return out
+
+
+def pair_nearest(here, other, tolerance):
+    """One-to-one pairs (index in here, index in other) of frequencies within `tolerance` (relative),
+    closest first; the rest unpaired."""
+    candidates = sorted((abs(o / h - 1), i, j) for i, h in enumerate(here) for j, o in enumerate(other)
+                        if h > 0 and abs(o / h - 1) <= tolerance)
+    pairs, used_i, used_j = {}, set(), set()
+    for _, i, j in candidates:
+        if i not in used_i and j not in used_j:
+            pairs[i] = j
+            used_i.add(i)
+            used_j.add(j)
+    return pairs
+
+
+def _fmt_zeta(zeta):
+    if zeta is None or not np.isfinite(zeta):
+        return "—"
+    return f"{100 * zeta:.2f}" if abs(zeta) >= 1e-4 else f"{100 * zeta:.1e}"
+
+
 def table_rows(analysis: Analysis, compare_frequencies=None, compare_label="strip theory"):
-    """(header, rows): mode number, vacuum f, this run's f, ratio, damping, compare f, compare ratio."""
-    vac = list((analysis.record.vacuum_modes or {}).get("frequencies_hz") or [])
+    """(header, rows): mode number, vacuum f, this run's f, ratio, damping, 1σ, confidence, compare f,
+    compare ratio.
+
+    Pairing with the vacuum modes: a fluid run is paired by rank (ascending frequency), as the seed
+    paper's Table 3 does — added mass lowers every frequency by a different factor, so nearness means
+    nothing; a vacuum run (fluid none) is paired with the nearest eigenfrequency within 5 % (it should
+    reproduce them). The comparison run (another fluid model of the same structure) is paired with the
+    nearest mode within 10 %.
+    """
+    vac = unique_vacuum((analysis.record.vacuum_modes or {}).get("frequencies_hz") or [])
+    here = [m["frequency_hz"] for m in analysis.modes]
     fluid = analysis.record.fluid_solver
-    here = "vacuum (fluid: none)" if fluid == "none" else f"fluid ({fluid})"
-    header = ["mode", "vacuum f [Hz]", f"{here} f [Hz]", "ratio", "damping ζ [%]", "1σ f [Hz]", "confidence"]
+    label = "vacuum (fluid: none)" if fluid == "none" else f"fluid ({fluid})"
+    header = ["mode", "vacuum f [Hz]", f"{label} f [Hz]", "ratio", "damping ζ [%]", "1σ f [Hz]", "confidence"]
     if compare_frequencies is not None:
         header += [f"{compare_label} f [Hz]", f"{compare_label} / this run"]
+    if fluid == "none":
+        to_vac = pair_nearest(here, [v for v, _ in vac], 0.05)
+    else:
+        to_vac = {i: i for i in range(min(len(here), len(vac)))}
+    # rows: every identified mode, plus the vacuum modes nobody paired, in frequency order
+    entries = [(f, i, to_vac.get(i)) for i, f in enumerate(here)]
+    paired = set(to_vac.values())
+    entries += [(v, None, j) for j, (v, _) in enumerate(vac) if j not in paired]
+    entries.sort(key=lambda e: e[0])
+    to_cmp = pair_nearest(here, list(compare_frequencies or []), 0.10)
     rows = []
-    count = max(len(analysis.modes), len(vac))
-    for k in range(count):
-        mode = analysis.modes[k] if k < len(analysis.modes) else None
+    for k, (_, i, j) in enumerate(entries):
+        mode = analysis.modes[i] if i is not None else None
         f_here = mode["frequency_hz"] if mode else None
-        f_vac = vac[k] if k < len(vac) else None
-        row = [str(k + 1), _fmt(f_vac, 3), _fmt(f_here, 4),
+        f_vac = vac[j][0] if j is not None else None
+        vac_text = "—" if j is None else _fmt(f_vac, 3) + (f" ×{vac[j][1]}" if vac[j][1] > 1 else "")
+        row = [str(k + 1), vac_text, _fmt(f_here, 4),
                _fmt(f_here / f_vac if f_here and f_vac else None, 3),
-               _fmt(100 * mode["damping_ratio"] if mode else None, 2),
+               _fmt_zeta(mode["damping_ratio"]) if mode else "—",
                f"{mode['frequency_std_hz']:.1e}" if mode and mode["frequency_std_hz"] is not None else "—",
                mode["confidence"] if mode else "—"]
         if compare_frequencies is not None:
-            f_cmp = compare_frequencies[k] if k < len(compare_frequencies) else None
+            f_cmp = compare_frequencies[to_cmp[i]] if i is not None and i in to_cmp else None
             row += [_fmt(f_cmp, 4), _fmt(f_cmp / f_here if f_cmp and f_here else None, 3)]
         rows.append(row)
     return header, rows
@@ -104,8 +159,10 @@ def frequency_table(analysis: Analysis, compare_frequencies=None, markdown=False
     notes = [f"case {analysis.record.case_name}: record {analysis.time_s[-1] - analysis.time_s[0] + analysis.dt_s:.2f} s, "
              f"FFT bin {1.0 / (analysis.time_s[-1] - analysis.time_s[0] + analysis.dt_s):.3f} Hz; "
              f"{analysis.probes[next(iter(analysis.probes))].excitation_note}.",
-             "Modes are paired by rank (ascending frequency), as in the seed paper's Table 3; "
-             "ratio = this run / vacuum."]
+             ("Vacuum modes paired with the nearest identified mode (within 5 %; time integration shifts high modes)"
+              if analysis.record.fluid_solver == "none" else
+              "Modes are paired by rank (ascending frequency), as in the seed paper's Table 3")
+             + "; ratio = this run / vacuum; ×2 = repeated eigenvalue (one pole in any response)."]
     if not analysis.record.vacuum_modes:
         notes.append("No modes.json in the results folder: vacuum column empty.")
     notes += [f"WARNING: {w}" for w in analysis.warnings]

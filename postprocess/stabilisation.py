@@ -14,8 +14,11 @@ import numpy as np
 #: a pole at the next order is "the same" within these relative changes (the usual diagram criteria)
 FREQUENCY_TOLERANCE = 0.01
 DAMPING_TOLERANCE = 0.3
-#: damping ratios outside this range are not structural modes of a pluck test
-MAX_DAMPING = 0.3
+#: damping ratios outside this range are not structural modes of a pluck test (slightly negative values
+#: are numerical estimates of undamped modes)
+MIN_DAMPING, MAX_DAMPING = -0.01, 0.3
+#: damping changes are relative to max(|ζ|, this): undamped modes have ζ ≈ 0 ± round-off
+DAMPING_FLOOR = 1e-3
 
 
 @dataclass
@@ -32,14 +35,14 @@ def physical(poles: np.ndarray, band_hz: float, min_hz: float):
     magnitude = np.abs(poles)
     freq = magnitude / (2.0 * np.pi)
     zeta = -poles.real / magnitude
-    keep = (freq > min_hz) & (freq < band_hz) & (zeta > 0.0) & (zeta < MAX_DAMPING)
+    keep = (freq > min_hz) & (freq < band_hz) & (zeta > MIN_DAMPING) & (zeta < MAX_DAMPING)
     return freq[keep], zeta[keep]
 
 
 def _matches(f_a, z_a, f_b, z_b):
     """(len a, len b) boolean: pole a matches pole b."""
     df = np.abs(f_a[:, None] - f_b[None, :]) / f_a[:, None]
-    dz = np.abs(z_a[:, None] - z_b[None, :]) / z_a[:, None]
+    dz = np.abs(z_a[:, None] - z_b[None, :]) / np.maximum(np.abs(z_a[:, None]), DAMPING_FLOOR)
     return (df < FREQUENCY_TOLERANCE) & (dz < DAMPING_TOLERANCE)
 
 
