@@ -45,7 +45,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("surface", help="write the immersed surface generated from the structure as STL")
     _case_arguments(p, output=False)
     p.add_argument("-o", "--output", required=True, help="STL file to write")
-    p.add_argument("--spacing", type=float, help="surface point spacing [m] (default: the fluid's finest h)")
+    p.add_argument("--spacing", type=float, help="grid spacing h [m] the surface is made for (default: the "
+                   "fluid's finest level, or min(outer diameter)/16 without a fluid grid)")
     return parser
 
 
@@ -159,24 +160,20 @@ def cmd_postprocess(args) -> int:
 def cmd_surface(args) -> int:
     from coupler import registry
     from coupler.solver_api import SolverContext
-    from fluid_solver.immersed_boundary import surface as ib_surface
+    from fluid_solver.immersed_boundary.case_setup import surface_for_case
+    from fluid_solver.immersed_boundary.stl import write_stl
 
     case = load_case(args.case, args.overrides)
     context = SolverContext(case.data, case.dir, Path("."))
     structure = registry.solver_factory("structure", case["structure"]["solver"])(context)
     interface = structure.interface()
-    spacing = args.spacing
-    if spacing is None:
-        fluid = case["fluid"]
-        if fluid["solver"] == "navier_stokes":
-            lower, upper = fluid["domain"]["lower"], fluid["domain"]["upper"]
-            levels = fluid.get("refinement", {}).get("levels", 0)
-            spacing = min((u - l) / n for l, u, n in zip(lower, upper, fluid["base_cells"])) / 2 ** levels
-        else:
-            spacing = float(min(interface.outer_diameters)) / 8
-    surf = ib_surface.generate_surface(interface, spacing)
-    ib_surface.write_stl(surf, args.output)
-    print(f"fsi: wrote {args.output} (spacing {spacing:.4g} m)")
+    if interface.n_nodes == 0:
+        print(f"fsi: invalid input: {case.path}: structure.solver: {case['structure']['solver']!r} has no "
+              f"body to make a surface of", file=sys.stderr)
+        return EXIT_INPUT
+    surface = surface_for_case(case["fluid"], interface, case.dir, grid_spacing=args.spacing)
+    write_stl(surface, args.output)
+    print(f"fsi: wrote {args.output}: {surface.n_points} Lagrangian points, area {surface.total_area:.6g} m2")
     return EXIT_OK
 
 
