@@ -27,6 +27,21 @@ def _mode_poles(ident, channel):
     return poles, fit.amplitude_m[:, c] * np.exp(1j * fit.phase_rad[:, c])
 
 
+#: a mode is labelled in a direction when its amplitude there is at least this share of its largest
+LABEL_AMPLITUDE_SHARE = 0.1
+
+
+def _moves_in(mode: dict, direction: str) -> bool:
+    """Whether a structure-level mode's amplitude in `direction` (any probe; keys "x" or "probe.x") is at
+    least LABEL_AMPLITUDE_SHARE of its largest amplitude."""
+    amplitude = mode.get("amplitude") or {}
+    if not amplitude:
+        return mode.get("direction") == direction
+    top = max(amplitude.values())
+    here = max((a for k, a in amplitude.items() if k.split(".")[-1] == direction), default=0.0)
+    return top > 0 and here >= LABEL_AMPLITUDE_SHARE * top
+
+
 def _label_modes(ax, modes, ymax):
     """Vertical labels above each identified mode; close modes alternate heights so both stay legible."""
     last_f, level = -np.inf, 0
@@ -84,17 +99,18 @@ def plot_frf(analysis: Analysis, path):
         ax.set_xlim(0, band)
         if ymax > 0:
             ax.set_ylim(top=ymax * 3)
-        # the structure-level modes (merged over probes), each labelled once, in its dominant direction
-        _label_modes(ax, [m["frequency_hz"] for m in analysis.modes if m["direction"] == direction],
+        # the structure-level modes, labelled in every direction where they move a probe noticeably
+        _label_modes(ax, [m["frequency_hz"] for m in analysis.modes if _moves_in(m, direction)],
                      ymax * 3 if ymax > 0 else 1.0)
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=7, loc="lower left")
     axes[-1, 0].set_xlabel("frequency [Hz]")
-    title = ("FRF of probe displacement over the pluck load (H1); labels: identified modes dominant in "
-             "that direction (parametric)" if has_frf else "no load recorded: displacement spectrum (zero-padded), "
-             "not an FRF; labels: identified modes")
+    title = ("FRF of probe displacement over the pluck load (H1 of the record as is: an undecayed record "
+             "leaks between peaks)\nlabels: identified modes (parametric fit) moving in that direction"
+             if has_frf else "no load recorded: displacement spectrum (zero-padded), not an FRF\n"
+             "labels: identified modes (parametric fit of the free response)")
     fig.suptitle(f"{analysis.record.case_name}: {title}", fontsize=9)
-    fig.tight_layout(rect=(0, 0, 1, 0.97))
+    fig.tight_layout(rect=(0, 0, 1, 0.95))
     fig.subplots_adjust(hspace=0.55)
     fig.savefig(path, dpi=130)
     plt.close(fig)

@@ -77,6 +77,10 @@ def _fmt(value, digits=3):
 REPEATED_RELATIVE = 1e-5
 
 
+#: relative distance within which a comparison run's mode is taken as the same mode
+COMPARE_TOLERANCE = 0.15
+
+
 def unique_vacuum(frequencies) -> list:
     """[(frequency [Hz], multiplicity)] with repeated eigenvalues merged."""
     out: list = []
@@ -115,8 +119,8 @@ def table_rows(analysis: Analysis, compare_frequencies=None, compare_label="stri
     Pairing with the vacuum modes: a fluid run is paired by rank (ascending frequency), as the seed
     paper's Table 3 does — added mass lowers every frequency by a different factor, so nearness means
     nothing; a vacuum run (fluid none) is paired with the nearest eigenfrequency within 5 % (it should
-    reproduce them). The comparison run (another fluid model of the same structure) is paired with the
-    nearest mode within 10 %.
+    reproduce them). The comparison run (another fluid model of the same structure) is paired by rank when
+    both runs identified the same number of modes, else with the nearest mode within COMPARE_TOLERANCE.
     """
     vac = unique_vacuum((analysis.record.vacuum_modes or {}).get("frequencies_hz") or [])
     here = [m["frequency_hz"] for m in analysis.modes]
@@ -134,7 +138,9 @@ def table_rows(analysis: Analysis, compare_frequencies=None, compare_label="stri
     paired = set(to_vac.values())
     entries += [(v, None, j) for j, (v, _) in enumerate(vac) if j not in paired]
     entries.sort(key=lambda e: e[0])
-    to_cmp = pair_nearest(here, list(compare_frequencies or []), 0.10)
+    cmp = list(compare_frequencies or [])
+    to_cmp = ({i: i for i in range(len(here))} if len(cmp) == len(here)
+              else pair_nearest(here, cmp, COMPARE_TOLERANCE))
     rows = []
     for k, (_, i, j) in enumerate(entries):
         mode = analysis.modes[i] if i is not None else None
