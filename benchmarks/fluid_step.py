@@ -8,6 +8,8 @@ steps (SBDF1 start and the first SBDF2 step, both with one-off setup), then time
 shares are measured inside `NavierStokesSolver.step`: advection (ghost exchange + Barton fluxes),
 diffusion (Helmholtz right-hand sides and the three velocity solves), pressure (divergence, Poisson
 solve, correction); "other" is the rest of the step (CFL check, bookkeeping: Python overhead).
+The busiest rank's CPU time per step is printed next to the wall time: on a shared machine a wall time
+well above it means the ranks waited for a core (contention), not parallel overhead.
 Peer: AMReX incflo 8.0 us per cell per step on 1 core for 64^3 (3.7 us on 2 ranks). Use `nice -n 10`.
 """
 from __future__ import annotations
@@ -51,18 +53,20 @@ def child(n, steps, options):
         s.timers[k] = 0.0
     its = []
     comm.Barrier()
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     for _ in range(steps):
         its.append(s.step(dt)["pressure_iterations"])
+    cpu = (time.process_time() - c0) / steps          # this rank's CPU time: tells contention from cost
     comm.Barrier()
     wall = (time.perf_counter() - t0) / steps
+    cpu_max = comm.allreduce(cpu, op=MPI.MAX)
     timers = {k: comm.allreduce(v, op=MPI.MAX) / steps for k, v in s.timers.items()}
     if comm.rank == 0:
         cells = n ** 3
         shares = {k: timers[k] / wall for k in ("advection", "diffusion", "pressure")}
         shares["other"] = max(0.0, 1.0 - sum(shares.values()))
         print(json.dumps({"cells_per_axis": n, "cells": cells, "ranks": comm.size, "steps": steps,
-                          "setup_s": setup, "step_s": wall, "per_cell_step_us": wall / cells * 1e6,
+                          "setup_s": setup, "step_s": wall, "cpu_s_per_step_max_rank": cpu_max, "per_cell_step_us": wall / cells * 1e6,
                           "shares": shares, "pressure_iterations_mean": float(np.mean(its)),
                           "peer_incflo_us": PEER_US.get(comm.size) if n == 64 else None}), flush=True)
 
@@ -97,7 +101,8 @@ def main(argv=None):
                 print(f"{n:4d}^3 on {r} rank(s): {res['step_s']:.3f} s/step, {res['per_cell_step_us']:.2f} us/cell/step"
                       f"{peer}; advection {sh['advection']:.0%}, diffusion {sh['diffusion']:.0%}, "
                       f"pressure {sh['pressure']:.0%}, other {sh['other']:.0%}; "
-                      f"pressure its {res['pressure_iterations_mean']:.1f}; setup {res['setup_s']:.1f} s", flush=True)
+                      f"pressure its {res['pressure_iterations_mean']:.1f}; setup {res['setup_s']:.1f} s; "
+                      f"CPU of the busiest rank {res['cpu_s_per_step_max_rank']:.3f} s/step", flush=True)
 
 
 if __name__ == "__main__":
