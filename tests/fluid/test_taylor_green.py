@@ -86,3 +86,22 @@ def test_variable_step_sbdf2_stays_second_order():
         assert s.t == pytest.approx(1.0)
         errors.append(max(float(np.abs(s.u[d].getArray() - u_ref[d]).max()) for d in range(2)))
     assert observed_orders(errors)[0] > 1.8, errors
+
+
+@pytest.mark.parametrize("scheme", ["barton", "van_leer"])
+def test_limited_advection_never_creates_kinetic_energy(scheme):
+    # inviscid (nu = 0) Taylor-Green with a random perturbation, 32^2, CFL ~ 0.3: the monotone
+    # reconstructions only dissipate, so the kinetic energy must not grow in any step (second-order
+    # central does grow here, +5e-4 per step at worst: it is not energy-stable with extrapolated SBDF2)
+    s = NavierStokesSolver(taylor_green_config(32, nu=0.0, advection=scheme))
+    rng = np.random.default_rng(0)
+    for d in range(2):
+        a = s.u[d].getArray()
+        a += 0.1 * rng.standard_normal(a.size)
+    s.step(0.02)                                    # project the perturbed field first
+    energy = [s.kinetic_energy()]
+    for _ in range(100):
+        s.step(0.05)
+        energy.append(s.kinetic_energy())
+    assert np.all(np.diff(energy) <= 1e-12 * energy[0]), np.diff(energy).max()
+    assert energy[-1] < energy[0]
