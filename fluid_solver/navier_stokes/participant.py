@@ -69,7 +69,9 @@ class NavierStokesParticipant(FluidSolver):
 
     def finalize(self, status: str) -> dict:
         s = self.solver
-        if self.fields_interval > 0 and s.steps % self.fields_interval != 0:
+        # the final fields are a collective gather: only after a clean run (after a failure the other
+        # fluid ranks may not be here, and waiting for them would hang the shutdown)
+        if status == "completed" and self.fields_interval > 0 and s.steps % self.fields_interval != 0:
             self._write_fields()
         its = np.asarray(self._pressure_iterations, dtype=float)
         return {"fluid_solver": {
