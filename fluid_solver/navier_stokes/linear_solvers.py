@@ -83,9 +83,10 @@ class KrylovSolver:
     def wants_geometric_multigrid(self) -> bool:
         return self.options.get("pc_type") == "mg"
 
-    def set_operator(self, mat, interpolations=None) -> None:
+    def set_operator(self, mat, interpolations=None, coarse_operators=None) -> None:
         """interpolations: for `-pc_type mg`, the prolongation matrices finest first (multigrid.py);
-        coarse operators are Galerkin products."""
+        coarse_operators: the matching coarse-level matrices (finest coarse first); without them the coarse
+        operators are Galerkin products."""
         if self.nullspace is not None:
             mat.setNullSpace(self.nullspace)
         self.matrix = mat
@@ -100,7 +101,13 @@ class KrylovSolver:
             pc.setMGLevels(n_levels)
             for k, P in enumerate(interpolations):      # level n_levels-1 is the finest
                 pc.setMGInterpolation(n_levels - 1 - k, P)
-            defaults = {"pc_mg_galerkin": "both", "mg_levels_ksp_type": "chebyshev",
+            galerkin = coarse_operators is None or self.options.get("pc_mg_galerkin", "none") != "none"
+            if not galerkin:
+                for k, A in enumerate(coarse_operators):
+                    level = n_levels - 2 - k
+                    ksp_l = pc.getMGCoarseSolve() if level == 0 else pc.getMGSmoother(level)
+                    ksp_l.setOperators(A)
+            defaults = {"pc_mg_galerkin": "both" if galerkin else "none", "mg_levels_ksp_type": "chebyshev",
                         "mg_levels_pc_type": "jacobi", "mg_coarse_pc_type": "redundant",
                         "mg_coarse_redundant_pc_type": "svd" if self.nullspace is not None else "lu"}
             for key, val in defaults.items():

@@ -128,16 +128,19 @@ class NavierStokesSolver:
         opts = cfg["linear_solvers"]
         self.pressure_ksp = KrylovSolver(PETSc, self.comm, "pressure", opts.get("pressure"),
                                          nullspace=self.bounds.pressure_has_null_space)
-        interps = None
+        interps = coarse_ops = None
         if self.pressure_ksp.wants_geometric_multigrid:
-            from .multigrid import interpolations
-            interps = [P for P, _ in interpolations(PETSc, self.comm, self.bounds, cells,
-                                                    (lay.xlo, lay.xhi), self.size, self.rank)]
+            from .multigrid import interpolations, rediscretised_operators
+            levels = interpolations(PETSc, self.comm, self.bounds, cells, (lay.xlo, lay.xhi), self.size, self.rank)
+            interps = [lev["P"] for lev in levels]
+            if self.pressure_ksp.options.get("pc_mg_galerkin", "none") == "none":
+                coarse_ops = rediscretised_operators(PETSc, self.comm, self.bounds, levels, self.grid.x0,
+                                                     self.grid.x1, self.size, self.rank)
             user_keys = [k for k, _ in parse_options(opts.get("pressure") or "")]
             if not interps and "pc_type" not in user_keys:      # default mg, but nothing to coarsen
                 log.info("pressure: %s cells cannot be coarsened geometrically; using GAMG", cells)
                 self.pressure_ksp.options["pc_type"] = "gamg"
-        self.pressure_ksp.set_operator(A, interps)
+        self.pressure_ksp.set_operator(A, interps, coarse_ops)
         self._helmholtz = {}                 # a0 -> list of 3 KrylovSolver
 
         # --- state ----------------------------------------------------------------------------------

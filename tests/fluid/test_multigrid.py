@@ -36,13 +36,27 @@ def test_iterations_do_not_grow_with_the_grid(make):
     assert its[0] <= 12 and its[1] <= its[0] + 3, its
 
 
-def test_mg_and_gamg_give_the_same_pressure():
+def test_mg_galerkin_and_gamg_give_the_same_pressure():
     sols = []
-    for pc in ("mg", "gamg"):
+    for opts in ("-pc_type mg", "-pc_type mg -pc_mg_galerkin both", "-pc_type gamg"):
         cfg = cavity_config(32, 100)
-        cfg["linear_solvers"] = {"pressure": f"-pc_type {pc} -ksp_rtol 1e-12"}
+        cfg["linear_solvers"] = {"pressure": f"{opts} -ksp_rtol 1e-12"}
         _, s, b, x = poisson_iterations(cfg)
-        assert s.pressure_ksp.ksp.getPC().getType() == pc
+        assert s.pressure_ksp.ksp.getPC().getType() == opts.split()[1]
         a = x.getArray().copy()
         sols.append(a - a.mean())
-    assert np.abs(sols[0] - sols[1]).max() < 1e-9 * np.abs(sols[1]).max()
+    for other in sols[1:]:
+        assert np.abs(sols[0] - other).max() < 1e-9 * np.abs(other).max()
+
+
+def test_rediscretised_coarse_levels_keep_the_seven_point_stencil():
+    # Galerkin products of cell-centred linear interpolation would have 64-125 entries per row
+    bcs = {f: "outflow" for f in ("x_min", "x_max", "y_max", "z_min", "z_max")}
+    bcs["y_min"] = "wall"
+    s = NavierStokesSolver(dict(domain={"lower": [0, 0, 0], "upper": [1, 1, 1]}, base_cells=[32, 32, 32],
+                                boundaries=bcs))
+    pc = s.pressure_ksp.ksp.getPC()
+    assert pc.getType() == "mg" and pc.getMGLevels() == 3          # 32^3 -> 16^3 -> 8^3 (512 cells)
+    for level in range(pc.getMGLevels()):
+        A = (pc.getMGCoarseSolve() if level == 0 else pc.getMGSmoother(level)).getOperators()[0]
+        assert A.getInfo()["nz_used"] / A.getSize()[0] <= 7.0
