@@ -19,7 +19,8 @@ DEFAULT_OPTIONS = {
     "pressure": "-ksp_type cg -pc_type mg -pc_gamg_agg_nsmooths 1 -mg_levels_ksp_type chebyshev "
                 "-mg_levels_pc_type jacobi -ksp_rtol 1e-10 -ksp_norm_type unpreconditioned",
     # the Helmholtz operator I - (nu/a0) L is diagonally dominant: Jacobi-CG converges in a few iterations
-    "velocity": "-ksp_type cg -pc_type jacobi -ksp_rtol 1e-10",
+    # atol [m/s, 2-norm]: a component that is identically zero (quasi-2D w) must not iterate on round-off
+    "velocity": "-ksp_type cg -pc_type jacobi -ksp_rtol 1e-10 -ksp_atol 1e-12",
 }
 
 _instances = itertools.count(1)
