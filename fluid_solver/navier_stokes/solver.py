@@ -206,6 +206,34 @@ class NavierStokesSolver:
         inside the body_forcing hook (petsc4py getArray shares the Vec's memory: writes go straight in)."""
         return vec.getArray().reshape(self.layout.owned_face_box(d)[1])
 
+    def padded_face_box(self, d: int):
+        """(lo, shape) in global face indices of the padded (GHOSTS layers) local array of component d, as
+        returned by `padded_velocity`: interpolation stencils of points in this rank's slab fit inside."""
+        g = GHOSTS
+        return (self.layout.xlo - g, -g, -g), self._padded_shape[d]
+
+    def add_to_owned(self, padded, vecs) -> None:
+        """Add padded local face arrays (e.g. a force spread by the immersed boundary onto the padded
+        box) into global face Vecs: ghost entries go to the ranks that own those faces (periodic images
+        wrap); entries outside a non-periodic domain are discarded. Collective."""
+        g = GHOSTS
+        for d in range(3):
+            arr = np.array(padded[d], dtype=float, copy=True)
+            lo, shape = self.padded_face_box(d)
+            for a in range(3):
+                if self.bounds.periodic[a]:
+                    continue
+                idx = np.arange(lo[a], lo[a] + shape[a])
+                n_max = self.layout.faces(d)[a] - 1
+                outside = (idx < 0) | (idx > n_max)
+                if outside.any():
+                    sl = [slice(None)] * 3
+                    sl[a] = outside
+                    arr[tuple(sl)] = 0.0
+            self._local[d].setArray(arr.ravel())
+            self._scatter[d].scatter(self._local[d], vecs[d], addv=self.PETSc.InsertMode.ADD_VALUES,
+                                     mode=self.PETSc.ScatterMode.REVERSE)
+
     # -- coordinates and initial conditions ------------------------------------------------------------
     def face_coordinates(self, d: int):
         """Broadcastable coordinate arrays [m] of the owned faces of component d."""

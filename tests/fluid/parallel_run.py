@@ -12,7 +12,42 @@ from fluid_cases import cavity_config
 from fluid_solver.navier_stokes import NavierStokesSolver
 
 
+def spread_check(out):
+    """add_to_owned conserves the sum of in-domain padded entries over all ranks (IB spreading)."""
+    cfg = cavity_config(12, 100)
+    cfg["base_cells"] = [12, 6, 4]
+    cfg["domain"]["upper"] = [1.0, 0.5, 1 / 3]
+    cfg["probes"] = []
+    cfg["boundaries"]["z_min"] = "wall"
+    cfg["boundaries"]["z_max"] = "wall"
+    s = NavierStokesSolver(cfg, comm=MPI.COMM_WORLD)
+    rng = np.random.default_rng(s.rank)
+    padded, local_total = [], 0.0
+    for d in range(3):
+        lo, shape = s.padded_face_box(d)
+        a = rng.standard_normal(shape)
+        keep = np.ones(shape, dtype=bool)
+        for ax in range(3):
+            idx = np.arange(lo[ax], lo[ax] + shape[ax])
+            inside = (idx >= 0) & (idx <= s.layout.faces(d)[ax] - 1)
+            sh = [1, 1, 1]
+            sh[ax] = -1
+            keep &= inside.reshape(sh)
+        local_total += a[keep].sum()
+        padded.append(a)
+    vecs = [v.duplicate() for v in s.u]
+    for v in vecs:
+        v.set(0.0)
+    s.add_to_owned(padded, vecs)
+    total_padded = MPI.COMM_WORLD.allreduce(local_total)
+    total_vec = sum(v.sum() for v in vecs)
+    if s.rank == 0:
+        np.savez(out, total_padded=total_padded, total_vec=total_vec)
+
+
 def main(out, kind):
+    if kind == "spread":
+        return spread_check(out)
     if kind == "cavity":
         cfg = cavity_config(12, 100)
         cfg["base_cells"] = [12, 10, 3]     # 3D, uneven split of 12 x cells is fine

@@ -31,3 +31,13 @@ def test_one_and_two_ranks_agree(tmp_path, kind):
         # the Krylov iterates differ with the partition (different AMG aggregates, reduction order);
         # both are converged to rtol 1e-12, so 15 steps differ by far less than 1e-8 of the field scale
         assert np.abs(one[key] - two[key]).max() < 1e-8 * scale, key
+
+
+@pytest.mark.mpi
+@pytest.mark.skipif(shutil.which("mpiexec") is None, reason="no mpiexec")
+@pytest.mark.parametrize("ranks", [1, 2])
+def test_adding_padded_arrays_into_owned_faces_conserves_the_total(tmp_path, ranks):
+    # what the immersed boundary's spreading needs across slab boundaries: every in-domain padded entry
+    # lands on exactly one owned face (ghosts go to the neighbour rank), so the totals agree to rounding
+    r = mpirun(ranks, tmp_path / "spread.npz", "spread")
+    assert abs(float(r["total_padded"]) - float(r["total_vec"])) < 1e-10 * max(1.0, abs(float(r["total_padded"])))
