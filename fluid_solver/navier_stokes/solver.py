@@ -23,7 +23,9 @@ import numpy as np
 import scipy.sparse as sp
 
 from .advection import SCHEMES, advection_term
-from .boundary import Boundaries, fill_ghosts
+from .boundary import Boundaries
+from .exchange import GhostExchange
+from .initial_conditions import face_coordinates, initial_state, taylor_green
 from .grid import GHOSTS, Hierarchy, slab_bounds
 from .layout import Layout
 from .linear_solvers import KrylovSolver, init_petsc, parse_options
@@ -101,7 +103,6 @@ class NavierStokesSolver:
                 raise ValueError("body_force must be a 3-vector [m/s^2]")
             if np.any(g != 0.0):
                 self.momentum_source = lambda solver, t, g=g: g
-        self._touches = [[lay.first, lay.last], [True, True], [True, True]]
 
         # --- operators (assembled once) ---------------------------------------------------------------
         nc_own, nc_all = lay.n_owned_cells(), lay.n_cells
@@ -160,34 +161,15 @@ class NavierStokesSolver:
         self.last_info: dict = {}
         self._cfl_warned = False
         self.timers = {"advection": 0.0, "diffusion": 0.0, "pressure": 0.0, "total": 0.0}
-        self._build_scatters()
+        self.exchange = GhostExchange(PETSc, lay, self.bounds, self.u)
         self._set_initial_condition(cfg["initial_condition"])
         from .probes import Probes
         self.probes = Probes(self, cfg["probes"])
 
-    # -- ghost exchange --------------------------------------------------------------------------------
-    def _build_scatters(self):
-        PETSc, lay, g = self.PETSc, self.layout, GHOSTS
-        self._scatter, self._local, self._padded_shape = [], [], []
-        for d in range(3):
-            src = lay.padded_source(d, g).astype(PETSc.IntType)
-            shape = tuple(lay.patch_cells[a] + (1 if a == d else 0) + 2 * g for a in range(3))
-            local = PETSc.Vec().createSeq(src.size, comm=PETSc.COMM_SELF)
-            is_from = PETSc.IS().createGeneral(src, comm=PETSc.COMM_SELF)
-            self._scatter.append(PETSc.Scatter().create(self.u[d], is_from, local, None))
-            self._local.append(local)
-            self._padded_shape.append(shape)
-
+    # -- ghost exchange (exchange.py) ------------------------------------------------------------------
     def padded_velocity(self, vecs=None) -> list[np.ndarray]:
         """The three components [m/s] on this rank's patch with GHOSTS ghost layers, boundary rules applied."""
-        vecs = self.u if vecs is None else vecs
-        out = []
-        for d in range(3):
-            self._scatter[d].scatter(vecs[d], self._local[d], addv=False, mode=self.PETSc.ScatterMode.FORWARD)
-            arr = self._local[d].getArray(readonly=True).reshape(self._padded_shape[d]).copy()
-            fill_ghosts(arr, d, self.bounds, self._touches, GHOSTS)
-            out.append(arr)
-        return out
+        return self.exchange.padded(self.u if vecs is None else vecs)
 
     def owned_slice(self, d: int) -> tuple:
         """Slice of a patch-interior face array of component d that this rank owns."""
@@ -209,94 +191,31 @@ class NavierStokesSolver:
     def padded_face_box(self, d: int):
         """(lo, shape) in global face indices of the padded (GHOSTS layers) local array of component d, as
         returned by `padded_velocity`: interpolation stencils of points in this rank's slab fit inside."""
-        g = GHOSTS
-        return (self.layout.xlo - g, -g, -g), self._padded_shape[d]
+        return self.exchange.padded_box(d)
 
     def add_to_owned(self, padded, vecs) -> None:
         """Add padded local face arrays (e.g. a force spread by the immersed boundary onto the padded
         box) into global face Vecs: ghost entries go to the ranks that own those faces (periodic images
         wrap); entries outside a non-periodic domain are discarded. Collective."""
-        g = GHOSTS
-        for d in range(3):
-            arr = np.array(padded[d], dtype=float, copy=True)
-            lo, shape = self.padded_face_box(d)
-            for a in range(3):
-                if self.bounds.periodic[a]:
-                    continue
-                idx = np.arange(lo[a], lo[a] + shape[a])
-                n_max = self.layout.faces(d)[a] - 1
-                outside = (idx < 0) | (idx > n_max)
-                if outside.any():
-                    sl = [slice(None)] * 3
-                    sl[a] = outside
-                    arr[tuple(sl)] = 0.0
-            self._local[d].setArray(arr.ravel())
-            self._scatter[d].scatter(self._local[d], vecs[d], addv=self.PETSc.InsertMode.ADD_VALUES,
-                                     mode=self.PETSc.ScatterMode.REVERSE)
+        self.exchange.add(padded, vecs)
 
-    # -- coordinates and initial conditions ------------------------------------------------------------
+    # -- coordinates and initial conditions (initial_conditions.py) -------------------------------------
     def face_coordinates(self, d: int):
         """Broadcastable coordinate arrays [m] of the owned faces of component d."""
-        lo, shape = self.layout.owned_face_box(d)
-        out = []
-        for a in range(3):
-            i = np.arange(lo[a], lo[a] + shape[a], dtype=float)
-            x = self.x0[a] + (i if a == d else i + 0.5) * self.dx[a]
-            s = [1, 1, 1]
-            s[a] = -1
-            out.append(x.reshape(s))
-        return out
-
-    def cell_coordinates(self):
-        lo, shape = self.layout.owned_cell_box()
-        out = []
-        for a in range(3):
-            x = self.x0[a] + (np.arange(lo[a], lo[a] + shape[a]) + 0.5) * self.dx[a]
-            s = [1, 1, 1]
-            s[a] = -1
-            out.append(x.reshape(s))
-        return out
+        return face_coordinates(self.layout, self.x0, self.dx, d)
 
     def taylor_green(self, t: float, U: float, k: float):
         """Exact Taylor-Green velocity (owned faces, flat) and kinematic pressure (owned cells, flat) at t."""
-        decay = np.exp(-2.0 * self.nu * k * k * t)
-        x, y, _ = self.face_coordinates(0)
-        x = x - self.x0[0]; y = y - self.x0[1]
-        u = -U * np.cos(k * x) * np.sin(k * y) * decay
-        x, y, _ = self.face_coordinates(1)
-        x = x - self.x0[0]; y = y - self.x0[1]
-        v = U * np.sin(k * x) * np.cos(k * y) * decay
-        shapes = [self.layout.owned_face_box(d)[1] for d in range(3)]
-        x, y, _ = self.cell_coordinates()
-        x = x - self.x0[0]; y = y - self.x0[1]
-        p = -0.25 * U * U * (np.cos(2 * k * x) + np.cos(2 * k * y)) * decay ** 2
-        p = np.broadcast_to(p, self.layout.owned_cell_box()[1])
-        return ([np.broadcast_to(u, shapes[0]).ravel(), np.broadcast_to(v, shapes[1]).ravel(),
-                 np.zeros(int(np.prod(shapes[2])))], p.ravel())
+        return taylor_green(self.layout, self.x0, self.dx, self.nu, t, U, k)
 
     def _set_initial_condition(self, ic: dict):
-        kind = ic.get("type", "rest")
-        if kind == "rest":
-            vel = [np.zeros(self.layout.n_owned_faces(d)) for d in range(3)]
-            p = np.zeros(self.layout.n_owned_cells())
-        elif kind == "uniform":
-            U = np.asarray(ic.get("velocity", [0.0, 0.0, 0.0]), dtype=float)
-            vel = [np.full(self.layout.n_owned_faces(d), U[d]) for d in range(3)]
-            p = np.zeros(self.layout.n_owned_cells())
-        elif kind == "taylor_green":
-            U = float(ic.get("amplitude", 1.0))
-            k = float(ic.get("wavenumber", 2.0 * np.pi / (self.grid.x1[0] - self.x0[0])))
-            self.tg = (U, k)
-            vel, p = self.taylor_green(0.0, U, k)
-        else:
-            raise ValueError(f"initial_condition.type {kind!r}: one of rest, uniform, taylor_green")
+        vel, p, self.tg = initial_state(ic, self.layout, self.x0, self.grid.x1, self.dx, self.nu)
         for d in range(3):
             arr = vel[d].copy()
             arr[self.dir_mask[d]] = self.dir_val[d][self.dir_mask[d]]
             self.u[d].setArray(arr)
-        self.p.setArray(p)
-        if self.config["projection"] == "non_incremental" or kind != "taylor_green":
-            self.p.set(0.0)
+        # only the incremental scheme uses p^n; Chorin's pressure is computed afresh every step
+        self.p.setArray(p if self.config["projection"] == "incremental" else np.zeros_like(p))
 
     # -- diagnostics -------------------------------------------------------------------------------------
     def divergence(self, vecs=None) -> np.ndarray:

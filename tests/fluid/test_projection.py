@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from fluid_cases import FACES, PERIODIC, taylor_green_config
+from fluid_cases import PERIODIC, taylor_green_config
 from fluid_solver.navier_stokes import NavierStokesSolver, UnstableStepError
 
 
