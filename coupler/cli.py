@@ -164,7 +164,8 @@ def cmd_surface(args) -> int:
     from fluid_solver.immersed_boundary.stl import write_stl
 
     case = load_case(args.case, args.overrides)
-    context = SolverContext(case.data, case.dir, Path("."))
+    # results_dir None: the structure is built as a library only for its interface and writes nothing
+    context = SolverContext(case.data, case.dir, None)
     structure = registry.solver_factory("structure", case["structure"]["solver"])(context)
     interface = structure.interface()
     if interface.n_nodes == 0:

@@ -37,9 +37,10 @@ def test_modes_needs_a_beam(write_case):
 def test_surface_of_the_spool_is_reproducible(tmp_path):
     a, b = tmp_path / "a.stl", tmp_path / "b.stl"
     for path in (a, b):
-        proc = run_fsi("surface", SPOOL, "-o", path, "--spacing", "0.05")
+        proc = run_fsi("surface", SPOOL, "-o", path, "--spacing", "0.05", cwd=tmp_path)
         assert proc.returncode == 0, proc.stderr
     assert a.read_bytes() == b.read_bytes()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.stl", "b.stl"]      # nothing else written
     mesh = meshio.read(a)
     tri = mesh.cells_dict["triangle"]
     p = mesh.points
