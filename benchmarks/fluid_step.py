@@ -8,6 +8,8 @@ steps (SBDF1 start and the first SBDF2 step, both with one-off setup), then time
 shares are measured inside `NavierStokesSolver.step`: advection (ghost exchange + Barton fluxes),
 diffusion (Helmholtz right-hand sides and the three velocity solves), pressure (divergence, Poisson
 solve, correction); "other" is the rest of the step (CFL check, bookkeeping: Python overhead).
+Inside those, the PETSc KSP solves (velocity, pressure) are timed too; "Python/numpy glue" is everything
+that is neither a KSP solve nor the advection kernel (right-hand sides, mat-vecs G/D, copies, CFL).
 The busiest rank's CPU time per step is printed next to the wall time: on a shared machine a wall time
 well above it means the ranks waited for a core (contention), not parallel overhead.
 Peer: AMReX incflo 8.0 us per cell per step on 1 core for 64^3 (3.7 us on 2 ranks). Use `nice -n 10`.
@@ -65,6 +67,10 @@ def child(n, steps, options):
         cells = n ** 3
         shares = {k: timers[k] / wall for k in ("advection", "diffusion", "pressure")}
         shares["other"] = max(0.0, 1.0 - sum(shares.values()))
+        # the split that matters for optimising: PETSc solves vs numpy kernels vs Python/numpy glue
+        shares["velocity_ksp"] = timers["velocity_solve"] / wall
+        shares["pressure_ksp"] = timers["pressure_solve"] / wall
+        shares["python_glue"] = max(0.0, 1.0 - shares["advection"] - shares["velocity_ksp"] - shares["pressure_ksp"])
         print(json.dumps({"cells_per_axis": n, "cells": cells, "ranks": comm.size, "steps": steps,
                           "setup_s": setup, "step_s": wall, "cpu_s_per_step_max_rank": cpu_max, "per_cell_step_us": wall / cells * 1e6,
                           "shares": shares, "pressure_iterations_mean": float(np.mean(its)),
@@ -100,7 +106,9 @@ def main(argv=None):
                 peer = f"  (incflo {res['peer_incflo_us']} us)" if res["peer_incflo_us"] else ""
                 print(f"{n:4d}^3 on {r} rank(s): {res['step_s']:.3f} s/step, {res['per_cell_step_us']:.2f} us/cell/step"
                       f"{peer}; advection {sh['advection']:.0%}, diffusion {sh['diffusion']:.0%}, "
-                      f"pressure {sh['pressure']:.0%}, other {sh['other']:.0%}; "
+                      f"pressure {sh['pressure']:.0%}, other {sh['other']:.0%} (KSP: velocity "
+                      f"{sh['velocity_ksp']:.0%}, pressure {sh['pressure_ksp']:.0%}; Python/numpy glue "
+                      f"{sh['python_glue']:.0%}); "
                       f"pressure its {res['pressure_iterations_mean']:.1f}; setup {res['setup_s']:.1f} s; "
                       f"CPU of the busiest rank {res['cpu_s_per_step_max_rank']:.3f} s/step", flush=True)
 

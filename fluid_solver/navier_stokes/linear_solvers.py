@@ -10,6 +10,7 @@ from __future__ import annotations
 import itertools
 import logging
 import shlex
+import time
 
 log = logging.getLogger(__name__)
 
@@ -79,6 +80,7 @@ class KrylovSolver:
         self.residual = 0.0
         self.total_iterations = 0
         self.solves = 0
+        self.time_s = 0.0          # wall time inside KSPSolve, for the benchmarks' cost split
 
     @property
     def wants_geometric_multigrid(self) -> bool:
@@ -129,7 +131,9 @@ class KrylovSolver:
         if self.nullspace is not None:
             self.nullspace.remove(rhs)
         self.ksp.setInitialGuessNonzero(bool(warm_start))
+        t0 = time.perf_counter()
         self.ksp.solve(rhs, x)
+        self.time_s += time.perf_counter() - t0
         reason = self.ksp.getConvergedReason()
         self.iterations = self.ksp.getIterationNumber()
         self.residual = self.ksp.getResidualNorm()

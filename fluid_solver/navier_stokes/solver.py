@@ -160,7 +160,9 @@ class NavierStokesSolver:
         self.steps = 0
         self.last_info: dict = {}
         self._cfl_warned = False
-        self.timers = {"advection": 0.0, "diffusion": 0.0, "pressure": 0.0, "total": 0.0}
+        # wall time per phase [s]; *_solve are the PETSc KSP solves inside diffusion / pressure
+        self.timers = {"advection": 0.0, "diffusion": 0.0, "pressure": 0.0, "velocity_solve": 0.0,
+                       "pressure_solve": 0.0, "total": 0.0}
         self.exchange = GhostExchange(PETSc, lay, self.bounds, self.u)
         self._set_initial_condition(cfg["initial_condition"])
         from .probes import Probes
@@ -332,7 +334,9 @@ class NavierStokesSolver:
             rhs[self.dir_mask[d]] = self.dir_val[d][self.dir_mask[d]]
             self._rhs_u[d].setArray(rhs)
             self._ustar[d].setArray(u_now[d])           # warm start from u^n
+            t_solve = helm[d].time_s
             its_u.append(helm[d].solve(self._rhs_u[d], self._ustar[d], warm_start=True))
+            self.timers["velocity_solve"] += helm[d].time_s - t_solve
         t2 = _time.perf_counter()
         self.timers["diffusion"] += t2 - t1
 
@@ -349,7 +353,9 @@ class NavierStokesSolver:
         # Chorin: warm start from the previous pressure. Incremental: zero guess. The previous increment
         # saves ~1 of 8 iterations on smooth flows but is a bad guess when the increments decay (start-up
         # transients, steady states): the initial residual then exceeds |rhs| by orders of magnitude.
+        t_solve = self.pressure_ksp.time_s
         its_p = self.pressure_ksp.solve(self._rhs_p, self.phi, warm_start=not incremental)
+        self.timers["pressure_solve"] += self.pressure_ksp.time_s - t_solve
         for d in range(3):
             self.G[d].mult(self.phi, self._tmp_f[d])
             self._ustar[d].axpy(-1.0 / a0, self._tmp_f[d])
