@@ -30,12 +30,13 @@ import numpy as np  # noqa: E402
 import scipy.sparse as sp  # noqa: E402
 
 
-def time_solves(ksp, b, x, repeat):
+def time_solves(solve, ksp, b, x, repeat):
+    """Best of `repeat` calls of solve(b, x) from a zero guess; iterations of the last."""
     best, its = np.inf, 0
     for _ in range(repeat):
         x.set(0.0)
         t0 = time.perf_counter()
-        ksp.solve(b, x)
+        solve(b, x)
         best = min(best, time.perf_counter() - t0)
         its = ksp.getIterationNumber()
         if ksp.getConvergedReason() < 0:
@@ -60,7 +61,8 @@ def ours(n, options, repeat, rtol):
     t0 = time.perf_counter()
     ks.solve(b, x)                 # first solve includes the preconditioner setup
     first = time.perf_counter() - t0
-    best, its = time_solves(ks.ksp, b, x, repeat)
+    # the time step's own call (KrylovSolver.solve: null-space handling, statistics, KSPSolve)
+    best, its = time_solves(lambda rhs, sol: ks.solve(rhs, sol), ks.ksp, b, x, repeat)
     pc = ks.ksp.getPC()
     return {"unknowns": int(b.getSize()), "iterations": int(its), "solve_s": best,
             "per_unknown_s": best / b.getSize(), "first_solve_s": first, "build_operators_s": build,
@@ -109,7 +111,7 @@ def dmda_reference(n_points, repeat, rtol, levels):
     t0 = time.perf_counter()
     ksp.solve(b, x)
     first = time.perf_counter() - t0
-    best, its = time_solves(ksp, b, x, repeat)
+    best, its = time_solves(ksp.solve, ksp, b, x, repeat)
     return {"unknowns": int(m ** 3), "iterations": int(its), "solve_s": best, "per_unknown_s": best / m ** 3,
             "first_solve_s": first, "ksp": "cg", "pc": f"mg ({levels} levels, DMDA)"}
 
