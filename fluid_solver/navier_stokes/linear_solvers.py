@@ -81,6 +81,8 @@ class KrylovSolver:
         self.total_iterations = 0
         self.solves = 0
         self.time_s = 0.0          # wall time inside KSPSolve, for the benchmarks' cost split
+        self._work = None
+        self.warm_started = False
 
     @property
     def wants_geometric_multigrid(self) -> bool:
@@ -127,9 +129,20 @@ class KrylovSolver:
             for key in self.options:
                 opts.delValue(self.prefix + key)
 
-    def solve(self, rhs, x, warm_start: bool = False) -> int:
+    def solve(self, rhs, x, warm_start=False) -> int:
+        """Solve A x = rhs. warm_start: False (zero guess), True (x as given) or "if_better": keep x only
+        if its residual is below |rhs| (one extra mat-vec), so a stale guess never costs iterations."""
         if self.nullspace is not None:
             self.nullspace.remove(rhs)
+        if warm_start == "if_better":
+            if self._work is None:
+                self._work = rhs.duplicate()
+            self.matrix.mult(x, self._work)
+            self._work.aypx(-1.0, rhs)                       # rhs - A x
+            warm_start = self._work.norm() < rhs.norm()
+            if not warm_start:
+                x.set(0.0)
+        self.warm_started = bool(warm_start)
         self.ksp.setInitialGuessNonzero(bool(warm_start))
         t0 = time.perf_counter()
         self.ksp.solve(rhs, x)

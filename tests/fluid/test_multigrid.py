@@ -60,3 +60,19 @@ def test_rediscretised_coarse_levels_keep_the_seven_point_stencil():
     for level in range(pc.getMGLevels()):
         A = (pc.getMGCoarseSolve() if level == 0 else pc.getMGSmoother(level)).getOperators()[0]
         assert A.getInfo()["nz_used"] / A.getSize()[0] <= 7.0
+
+
+def test_warm_started_projection_needs_fewer_iterations_than_cold():
+    # DESIGN section 6: the previous increment is the initial guess when it beats zero (measured on
+    # Taylor-Green 64^2 over 60 steps: 7.2 vs 8.5 iterations on average)
+    means = {}
+    for mode in ("cold", "default"):
+        s = NavierStokesSolver(taylor_green_config(64))
+        if mode == "cold":
+            solve = s.pressure_ksp.solve
+            s.pressure_ksp.solve = lambda b, x, warm_start=False: solve(b, x, warm_start=False)
+        its = []
+        for _ in range(30):
+            its.append(s.step(1.0 / 64)["pressure_iterations"])
+        means[mode] = np.mean(its[2:])
+    assert means["default"] < means["cold"] - 0.5, means

@@ -1,0 +1,175 @@
+"""The Navier-Stokes fluid with the immersed boundary: the coupled participant of `solver: navier_stokes`
+when the structure has interface nodes and the case has `fluid.immersed_boundary`.
+
+Per coupling iteration (a pure function of the state saved by `begin_step` and the kinematics):
+
+    restore the fluid state (velocity, pressure, SBDF2 history)
+    body.move(kinematics)          # Lagrangian points; J, S rebuilt only when a point moved
+    solver.step(dt)                # the body_forcing hook runs multi-direct forcing on u* (dt_f = 1/a0)
+    loads = -rho sum F_L dV_L  (mapped to the beam nodes)  +  rho d/dt (fluid inside the body)
+
+The internal-fluid inertia is differentiated with the *same* BDF formula the fluid uses for its own time
+derivative (SBDF1 on the first step, variable-step SBDF2 after): the forcing F_L is the a0-weighted deficit
+of that formula, so using another difference (e.g. backward Euler) would leave an O(dt) mismatch between
+the two terms that shows up as spurious damping. Loads are identical on every fluid rank (F_L is
+all-reduced inside the forcing), rank 0's are the ones the coupler receives.
+
+This module is also the registry's schema/check module for `navier_stokes` (plain data at import time).
+"""
+from __future__ import annotations
+
+import copy
+import logging
+
+import numpy as np
+
+from coupler.solver_api import KINEMATICS_FIELDS, InterfaceDescription, SolverContext
+
+from .participant import NavierStokesParticipant
+from .schema import SCHEMA as _NS_SCHEMA
+from .schema import check as _ns_check
+from ..immersed_boundary.case_setup import IMMERSED_BOUNDARY_PROPERTIES
+
+log = logging.getLogger(__name__)
+
+SCHEMA = copy.deepcopy(_NS_SCHEMA)
+SCHEMA["properties"]["immersed_boundary"] = {
+    "type": "object", "additionalProperties": False,
+    "description": "immersed body: the beam's pipe surface forced by multi-direct forcing; loads (force and "
+                   "moment per beam node, with the internal-fluid inertia) go back to the structure",
+    "properties": copy.deepcopy(IMMERSED_BOUNDARY_PROPERTIES),
+}
+
+
+def check(case) -> None:
+    """The Navier-Stokes checks, plus: an immersed body needs a grid that resolves it at least coarsely."""
+    from coupler.case import CaseInputError
+
+    _ns_check(case)
+    fluid = case["fluid"]
+    ib = fluid.get("immersed_boundary")
+    if ib is None:
+        return
+    structure = case.get("structure", {})
+    diameter = (structure.get("section") or {}).get("outer_diameter")
+    if diameter is not None:
+        from ..immersed_boundary.case_setup import finest_spacing
+
+        h = finest_spacing(fluid)
+        coating = (structure.get("section") or {}).get("coating") or {}
+        outer = float(diameter) + 2.0 * float(coating.get("thickness", 0.0))
+        # below ~3 cells per diameter the retracted points (0.3 h each side) and the 3-cell kernels of
+        # opposite sides overlap completely: the body is not represented at all
+        if outer / h < 3.0:
+            raise CaseInputError(f"the grid spacing h = {h:.4g} m gives only {outer / h:.2f} cells per pipe "
+                                 f"diameter ({outer:.4g} m); the immersed boundary needs at least 3",
+                                 ("fluid", "base_cells"))
+
+
+def _bdf_coefficients(first: bool, dt: float, dt_prev):
+    """(a0, a1, a2) of the fluid's time derivative a0 y^{n+1} + a1 y^n + a2 y^{n-1} (solver.py)."""
+    if first:
+        return 1.0 / dt, -1.0 / dt, 0.0
+    w = dt / dt_prev
+    return (1.0 + 2.0 * w) / ((1.0 + w) * dt), -(1.0 + w) / dt, w * w / ((1.0 + w) * dt)
+
+
+class ImmersedNavierStokesParticipant(NavierStokesParticipant):
+    """`NavierStokesParticipant` plus the immersed body (see module docstring)."""
+
+    def __init__(self, config: dict, comm=None, results_dir=None, fields_interval: int = 0, case_dir="."):
+        super().__init__(config, comm=comm, results_dir=results_dir, fields_interval=fields_interval)
+        self.config = config
+        self.case_dir = case_dir
+        self.results_dir = results_dir
+        self.body = None
+        self.interface = None
+        self._kin_now = None        # committed kinematics at t_n (the start of the step)
+        self._kin_prev = None       # at t_{n-1}
+        self._kin_trial = None      # of the last solve
+        self._saved_kin = None
+        self.slip = []              # per committed step: max slip after the forcing [m/s]
+
+    # -- FluidSolver -------------------------------------------------------------------------------------
+    def initialize(self, interface: InterfaceDescription, kinematics: np.ndarray) -> None:
+        if interface.n_nodes == 0 or self.config.get("immersed_boundary") is None:
+            super().initialize(interface, kinematics)
+            return
+        from ..immersed_boundary.case_setup import body_for_case
+        from ..immersed_boundary.hooks import box_of_layout, navier_stokes_forcing
+
+        s = self.solver
+        self.n_nodes = interface.n_nodes
+        self.interface = interface
+        box = box_of_layout(s.x0, s.dx, s.layout)
+        self.body = body_for_case(self.config, interface, box, self.case_dir, comm=s.mpi, layout="owned")
+        s.body_forcing = navier_stokes_forcing(self.body)
+        self._kin_now = np.array(kinematics, dtype=np.float64).reshape(-1, 12)
+        self.body.move(self._kin_now)
+        if s.rank == 0:
+            log.info("navier_stokes: immersed body of %d Lagrangian points on %d beam nodes (%s, N_f = %d, %s)",
+                     self.body.surface.area.size, self.n_nodes, self.body.kernel.name, self.body.forcing_iterations,
+                     self.body.constraint)
+        self._write_fields()
+
+    def begin_step(self, t: float, dt: float) -> None:
+        super().begin_step(t, dt)
+        self._kin_trial = None
+
+    def solve(self, kinematics: np.ndarray) -> np.ndarray:
+        if self.body is None:
+            return super().solve(kinematics)
+        s = self.solver
+        if self._stepped:                     # a coupling iteration: start again from the saved state
+            s.set_state(self._saved)
+        kin = np.array(kinematics, dtype=np.float64).reshape(-1, 12)
+        first = self._saved["N_prev"] is None or s.config["time_scheme"] == "sbdf1" or self._kin_prev is None
+        a0, a1, a2 = _bdf_coefficients(first, self.dt, self._saved["dt_prev"])
+        self.body.move(kin)
+        s.step(self.dt)
+        self._stepped = True
+        self._kin_trial = kin
+        rates = a0 * kin + a1 * self._kin_now + (0.0 if first else a2 * self._kin_prev)
+        acceleration = np.concatenate([rates[:, KINEMATICS_FIELDS["velocity"]],
+                                       rates[:, KINEMATICS_FIELDS["angular_velocity"]]], axis=1)
+        return self.body.loads(s.rho, self._kin_now, kin, self.dt, acceleration=acceleration)
+
+    def commit(self) -> dict[str, np.ndarray]:
+        rows = super().commit()
+        if self.body is not None:
+            self._kin_prev, self._kin_now = self._kin_now, self._kin_trial
+            result = self.body.last_result
+            slip = result.slip[-1] if result is not None else 0.0
+            self.slip.append(slip)
+            rows["fluid/immersed_boundary/slip"] = np.asarray(float(slip))
+            rows["fluid/immersed_boundary/operator_builds"] = np.asarray(float(self.body.operator_builds))
+        return rows
+
+    def finalize(self, status: str) -> dict:
+        summary = super().finalize(status)
+        if self.body is not None:
+            slip = np.asarray(self.slip, dtype=float)
+            summary["fluid_solver"]["immersed_boundary"] = {
+                "points": int(self.body.surface.area.size), "operator_builds": int(self.body.operator_builds),
+                "slip_max_m_s": float(slip.max()) if slip.size else 0.0}
+        return summary
+
+    # -- fields: the Lagrangian points next to the grid fields --------------------------------------------
+    def _write_fields(self) -> None:
+        super()._write_fields()
+        if (self.body is None or self.fields_interval <= 0 or self.results_dir is None
+                or self.solver.rank != 0 or self.body.positions is None):
+            return
+        from pathlib import Path
+
+        from ..immersed_boundary.output import write_body_vtu
+        folder = Path(self.results_dir) / "fluid"
+        folder.mkdir(parents=True, exist_ok=True)
+        write_body_vtu(folder / f"body_{self.solver.steps:06d}.vtu", self.body, self.solver.rho)
+
+
+def build(context: SolverContext) -> ImmersedNavierStokesParticipant:
+    case = context.case
+    return ImmersedNavierStokesParticipant(case["fluid"], comm=context.comm, results_dir=context.results_dir,
+                                           fields_interval=case.get("output", {}).get("fields_interval", 0),
+                                           case_dir=context.case_dir)
