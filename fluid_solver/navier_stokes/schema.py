@@ -18,7 +18,7 @@ _FACE = {
                    "outflow (du/dn = 0, p = 0) or periodic (both faces of the axis)",
 }
 
-SCHEMA = {
+_BASE = {
     "type": "object",
     "required": ["domain", "base_cells"],
     "properties": {
@@ -82,19 +82,34 @@ SCHEMA = {
                                "description": "Taylor-Green k [1/m] (default 2 pi / domain length in x)"},
             },
         },
-        "immersed_boundary": {
-            "type": "object", "additionalProperties": False,
-            "description": "immersed body (accepted; not coupled yet: with a structure the fluid returns zero loads)",
-            "properties": {
-                "surface": {"type": "string", "default": "generated",
-                            "description": "'generated' from the beam's cross-sections, or an STL file"},
-                "forcing_iterations": {"type": "integer", "minimum": 1, "default": 3,
-                                       "description": "multi-direct-forcing iterations"},
-                "kernel": {"enum": ["roma3", "peskin4"], "default": "roma3", "description": "regularised delta"},
-            },
-        },
     },
 }
+
+
+def _schema() -> dict:
+    """The full schema: the keys above plus `immersed_boundary`, whose keys the immersed-boundary library
+    defines (fluid_solver.immersed_boundary.case_setup) so the two never disagree."""
+    import copy
+
+    from fluid_solver.immersed_boundary.case_setup import IMMERSED_BOUNDARY_PROPERTIES
+
+    schema = copy.deepcopy(_BASE)
+    schema["properties"]["immersed_boundary"] = {
+        "type": "object", "additionalProperties": False,
+        "description": "immersed body around the structure (keys accepted; the forcing is not coupled in "
+                       "this version: with a structure the fluid returns zero loads)",
+        "properties": copy.deepcopy(IMMERSED_BOUNDARY_PROPERTIES),
+    }
+    return schema
+
+
+def __getattr__(name):
+    # SCHEMA is built on first access (PEP 562): importing this module stays free of the IB library
+    if name == "SCHEMA":
+        value = _schema()
+        globals()["SCHEMA"] = value
+        return value
+    raise AttributeError(name)
 
 
 def check(case) -> None:
