@@ -135,8 +135,8 @@ def plot_displacement(analysis: Analysis, path):
             reference = "initial (static) position"
         scale, unit = (diameter, "u / D [-]") if diameter else (1.0, "u [m]")
         for i, d in enumerate(DIRECTIONS):
-            if np.ptp(disp[:, i]) > 0:
-                ax.plot(analysis.time_s, disp[:, i] / scale, lw=0.9, label=d)
+            if np.ptp(disp[:, i]) > 0:   # distinct line styles: equal components (a y=z pluck) stay visible
+                ax.plot(analysis.time_s, disp[:, i] / scale, ("-", "--", ":")[i], lw=1.0, label=d)
         ax.set_ylabel(unit)
         ax.set_title(f"probe {name}: displacement from the {reference}", fontsize=9)
         ax.grid(True, alpha=0.3)

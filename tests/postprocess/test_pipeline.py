@@ -136,3 +136,24 @@ def test_joint_fit_of_probes_sharpens_the_structure_modes(tmp_path):
     for true in syn.SEED_LIKE_MODES:
         mode = min(analysis.modes, key=lambda m: abs(m["frequency_hz"] - true.frequency_hz))
         assert abs(mode["damping_ratio"] / true.damping_ratio - 1) <= 0.10
+
+
+def test_sustained_load_gives_frf_only(tmp_path):
+    # a harmonic load still acting at the end of the record: no free response to fit, so no modes, but
+    # the FRF and the plots are still produced and the note says why
+    t = 0.005 * np.arange(1, 1001)
+    force = np.outer(np.sin(2 * np.pi * 0.8 * t), [1e3, 0.0, 0.0])
+    mode = syn.SyntheticMode(1.0, 0.02, (1.0, 0.0, 0.0))
+    omega = 2 * np.pi
+    # steady-state response of the unit-modal-mass oscillator, enough for the pipeline's bookkeeping
+    h = 1.0 / (omega**2 - (2 * np.pi * 0.8) ** 2 + 2j * mode.damping_ratio * omega * 2 * np.pi * 0.8)
+    disp = np.outer(np.imag(h * np.exp(2j * np.pi * 0.8 * t)) * 1e3, [1.0, 0.0, 0.0])
+    with h5py.File(tmp_path / "history.h5", "w") as h5:
+        h5["time"] = t
+        h5["probes/p/displacement"] = disp
+        h5["loads/shaker"] = force
+    result = run(tmp_path)
+    probe = result["probes"]["p"]
+    assert result["excitation"] == "sustained" and probe["modes"] == [] and "FRF only" in probe["note"]
+    assert [f["load_direction"] for f in probe["frf"]] == ["x", "x", "x"]
+    assert (tmp_path / "frf.png").is_file()
