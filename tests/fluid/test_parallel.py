@@ -22,10 +22,11 @@ def mpirun(n, out, kind):
 
 @pytest.mark.mpi
 @pytest.mark.skipif(shutil.which("mpiexec") is None, reason="no mpiexec")
-@pytest.mark.parametrize("kind", ["cavity", "cavity_mg", "channel"])
-def test_one_and_two_ranks_agree(tmp_path, kind):
+@pytest.mark.parametrize("kind, ranks", [("cavity", 2), ("cavity_mg", 2), ("channel", 2), ("cavity_mg", 3)])
+def test_one_and_two_ranks_agree(tmp_path, kind, ranks):
+    # 3 ranks on 32 x cells: uneven slabs (11, 11, 10) and uneven coarse multigrid slabs (6, 5, 5)
     one = mpirun(1, tmp_path / "one.npz", kind)
-    two = mpirun(2, tmp_path / "two.npz", kind)
+    two = mpirun(ranks, tmp_path / "two.npz", kind)
     for key in ("u", "v", "w", "p", "probe_velocity", "probe_pressure"):
         scale = max(1.0, float(np.abs(one[key]).max()))
         # the Krylov iterates differ with the partition (different AMG aggregates, reduction order);
