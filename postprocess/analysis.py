@@ -11,6 +11,8 @@ from .identify import Identification, identify
 from .records import PluckRecord, read_results
 from .signals import classify_excitation, dominant_band_hz, uniform_samples
 
+#: with modes.json, the analysis band ends at this factor times the highest vacuum frequency computed
+VACUUM_BAND_FACTOR = 1.5
 #: modes of different probes closer than this many combined 1σ (or 0.2 %) are one structural mode
 MERGE_SIGMAS = 3.0
 MERGE_RELATIVE = 2e-3
@@ -69,6 +71,11 @@ def analyse(results_dir, method: str = "era", band_hz: float | None = None) -> A
     relative = {name: d - d[0] for name, d in displacement.items()}
     if band_hz is None:
         band_hz = max(dominant_band_hz(relative[n][start:], dt) for n in names)
+        vacuum = (record.vacuum_modes or {}).get("frequencies_hz") or []
+        if vacuum:
+            # fluid lowers the structure's frequencies: the computed vacuum modes bound the band of
+            # interest, which keeps solver noise at high frequency out of the fit
+            band_hz = min(band_hz, VACUUM_BAND_FACTOR * max(vacuum))
 
     probes = {}
     for name in names:

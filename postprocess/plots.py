@@ -105,12 +105,12 @@ def plot_frf(analysis: Analysis, path):
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=7, loc="lower left")
     axes[-1, 0].set_xlabel("frequency [Hz]")
-    title = ("FRF of probe displacement over the pluck load (H1 of the record as is: an undecayed record "
-             "leaks between peaks)\nlabels: identified modes (parametric fit) moving in that direction"
+    title = ("FRF of probe displacement over the applied load (H1 of the record as is: an undecayed "
+             "record leaks between peaks)\nlabels: identified modes (parametric fit) moving in that direction"
              if has_frf else "no load recorded: displacement spectrum (zero-padded), not an FRF\n"
              "labels: identified modes (parametric fit of the free response)")
-    fig.suptitle(f"{analysis.record.case_name}: {title}", fontsize=9)
-    fig.tight_layout(rect=(0, 0, 1, 0.95))
+    fig.suptitle(f"{analysis.record.case_name}\n{title}", fontsize=9)
+    fig.tight_layout(rect=(0, 0, 1, 0.93))
     fig.subplots_adjust(hspace=0.55)
     fig.savefig(path, dpi=130)
     plt.close(fig)
@@ -144,7 +144,7 @@ def plot_displacement(analysis: Analysis, path):
     axes[-1, 0].set_xlabel("time [s]")
     note = (f"D = outer diameter {diameter:g} m (case.yaml structure.section.outer_diameter)" if diameter
             else "no structure.section.outer_diameter in case.yaml: displacement in metres")
-    fig.suptitle(f"{analysis.record.case_name}: probe displacement; {note}", fontsize=9)
-    fig.tight_layout(rect=(0, 0, 1, 0.97))
+    fig.suptitle(f"{analysis.record.case_name}\nprobe displacement; {note}", fontsize=9)
+    fig.tight_layout(rect=(0, 0, 1, 0.94))
     fig.savefig(path, dpi=130)
     plt.close(fig)
