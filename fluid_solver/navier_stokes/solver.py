@@ -161,8 +161,8 @@ class NavierStokesSolver:
         self.last_info: dict = {}
         self._cfl_warned = False
         # wall time per phase [s]; *_solve are the PETSc KSP solves inside diffusion / pressure
-        self.timers = {"advection": 0.0, "diffusion": 0.0, "pressure": 0.0, "velocity_solve": 0.0,
-                       "pressure_solve": 0.0, "total": 0.0}
+        self.timers = {"advection": 0.0, "diffusion": 0.0, "forcing": 0.0, "pressure": 0.0,
+                       "velocity_solve": 0.0, "pressure_solve": 0.0, "total": 0.0}
         self.exchange = GhostExchange(PETSc, lay, self.bounds, self.u)
         self._set_initial_condition(cfg["initial_condition"])
         from .probes import Probes
@@ -342,6 +342,9 @@ class NavierStokesSolver:
 
         if self.body_forcing is not None:       # immersed-boundary hook: may modify u* in place
             self.body_forcing(self, self._ustar, dt, a0)
+            t_forced = _time.perf_counter()
+            self.timers["forcing"] += t_forced - t2
+            t2 = t_forced
 
         # projection
         self._rhs_p.set(0.0)
@@ -349,7 +352,7 @@ class NavierStokesSolver:
             self.D[d].multAdd(self._ustar[d], self._rhs_p, self._rhs_p)
         self._rhs_p.scale(-a0)
         if not incremental:
-            self.phi.copy(self.p)   # warm start from the previous pressure
+            self.phi.copy(self.p)
         # warm start from the previous pressure (Chorin) or the previous increment (incremental), kept only
         # when its residual beats the zero guess: increments that decay (start-up, steady state) make the
         # previous one a bad guess. Measured: 8.5 -> 7.2 CG+MG iterations (Taylor-Green 64^2), 10 -> 9.2
