@@ -1,21 +1,22 @@
 """Parametric modal identification of a free response: candidates from ERA (or LSCE), stabilisation,
 then maximum-likelihood refinement with statistical pruning.
 
-Why this chain (measured with benchmarks/record_length.py, see docs/postprocess.md): ERA and LSCE both
-find the poles of a short multi-channel record, but their raw estimates are biased by noise and model
-order; the variable-projection refinement of `refine.py` removes that and supplies standard
-uncertainties. ERA's SVD truncation makes the candidate set cleaner than LSCE's polynomial roots.
+Why this chain (measured with benchmarks/record_length.py, see docs/postprocess.md): raw ERA poles need
+8 s where the refined ones need 6 s for the 11 seed-like modes at 0.1 % noise, and raw LSCE poles stay
+biased (~0.5 % in f) at any length; refined from either candidate set the result is the same maximum-
+likelihood optimum, with standard uncertainties. ERA is the default: its SVD truncation gives fewer
+spurious candidates, so the pruning and split rounds cost 2.4x less time than from LSCE.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy import stats
 
 from .era import era_poles
 from .lsce import lsce_poles
-from .refine import DAMPING_BOUNDS, ModalFit, basis, local_fit, refine, significance_threshold
+from .model_selection import fit_and_prune, split_modes
+from .refine import ModalFit
 from .signals import dominant_band_hz, lag_stride, reduce_rate
 from .stabilisation import select_candidates
 
@@ -85,24 +86,6 @@ def _confidence(mode: IdentifiedMode) -> tuple[str, str]:
     return "medium", f"1σ is {100 * rel_f:.2g} % of f and {100 * rel_z:.2g} % of ζ"
 
 
-def _fit_and_prune(values, dt_s, freq, zeta, band_hz, passes=1, noise_psd_factor=1.0):
-    """Refine, drop the modes that are noise (χ² below the false-alarm level), sit at a bound, left the
-    band or duplicate a neighbour (two candidates converged onto one mode); refit until none is dropped."""
-    threshold = significance_threshold(values.shape[1])
-    fit = None
-    while freq.size:
-        fit = refine(values, dt_s, freq, zeta, band_hz, passes=passes, noise_psd_factor=noise_psd_factor)
-        f, z = fit.frequency_hz, fit.damping_ratio
-        drop = (fit.significance < threshold) | (z >= 0.99 * DAMPING_BOUNDS[1]) | (f > band_hz)
-        sigma = np.hypot(fit.frequency_std_hz[1:], fit.frequency_std_hz[:-1])
-        for i in np.flatnonzero(np.diff(f) < np.maximum(1e-6 * f[1:], 0.5 * sigma)):
-            drop[i if fit.significance[i] < fit.significance[i + 1] else i + 1] = True
-        if not drop.any():
-            return fit, f, z
-        freq, zeta = f[~drop], z[~drop]     # strictly fewer modes each round: the loop ends
-    return None, freq, zeta
-
-
 def _candidates(values, dt_s, band_hz, method, stride, max_order):
     scale = values.std(axis=0)
     data = values / np.where(scale > 0.0, scale, 1.0)
@@ -110,54 +93,6 @@ def _candidates(values, dt_s, band_hz, method, stride, max_order):
     top = int(min(max_order, 2 * (usable // 2)))
     poles = METHODS[method](data, dt_s, range(4, top + 1, 2), stride)
     return select_candidates(poles, band_hz, min_hz=0.5 / (values.shape[0] * dt_s))
-
-
-def _ssr(fit_values, dt_s, freq, zeta):
-    """Residual sum of squares of each channel, after the linear amplitudes are fitted."""
-    cols = basis(np.concatenate([freq, zeta]), dt_s * np.arange(fit_values.shape[0]))
-    coef, *_ = np.linalg.lstsq(cols, fit_values, rcond=None)
-    return np.sum((fit_values - cols @ coef) ** 2, axis=0)
-
-
-def _split_modes(raw, dt_s, fit, freq, zeta, band_hz):
-    """Test every mode for being an unresolved pair: split it into two a quarter of an FFT bin apart and
-    keep the split when the refitted pair survives pruning and the likelihood-ratio test (ΔSSR/σ² over
-    the 2 + 2m added parameters, false-alarm 1e-6) accepts it.
-
-    The candidate stage (ERA/LSCE) returns one pole for two modes much closer than 1/T; this step resolves
-    pairs like the seed's 2.21/2.23 Hz from a 5 s record. Best first: every mode's split is screened with
-    only its two halves free (cheap), the most promising is refitted fully, and the screen is redone on
-    the new model — a model still missing a mode distorts its neighbours, so order matters.
-    """
-    if fit is None:
-        return fit, freq, zeta
-    n, m = raw.shape
-    threshold = float(stats.chi2.isf(1e-6, 2 + 2 * m))
-    delta = 0.25 / (n * dt_s)
-    rejected: list = []          # modes whose full split failed since the model last changed
-    while True:
-        ssr_before = _ssr(raw, dt_s, freq, zeta)
-        noise2 = ssr_before / max(1, n - 2 * freq.size - 1)
-        screened = []
-        for i in range(freq.size):          # K small fits of 4 parameters each
-            if any(abs(freq[i] - v) < 0.2 * delta for v in rejected):
-                continue
-            trial_f = np.concatenate([np.delete(freq, i), [freq[i] - delta, freq[i] + delta]])
-            trial_z = np.concatenate([np.delete(zeta, i), [zeta[i], zeta[i]]])
-            f_loc, z_loc, ssr_loc = local_fit(raw, dt_s, trial_f, trial_z, [freq.size - 1, freq.size], band_hz)
-            gain = float(np.sum((ssr_before - ssr_loc) / noise2))
-            if gain > threshold:
-                screened.append((gain, i, f_loc, z_loc))
-        for gain, i, f_loc, z_loc in sorted(screened, key=lambda e: -e[0]):
-            new_fit, f2, z2 = _fit_and_prune(raw, dt_s, f_loc, z_loc, band_hz)
-            if new_fit is not None and f2.size > freq.size and \
-                    float(np.sum((ssr_before - _ssr(raw, dt_s, f2, z2)) / noise2)) > threshold:
-                fit, freq, zeta = new_fit, f2, z2
-                rejected = []
-                break
-            rejected.append(freq[i])
-        else:
-            return fit, freq, zeta
 
 
 def identify(values: np.ndarray, dt_s: float, start_index: int = 0, start_time_s: float = 0.0,
@@ -190,10 +125,10 @@ def identify(values: np.ndarray, dt_s: float, start_index: int = 0, start_time_s
 
     if refine_fit:
         # the refinement uses every (raw) sample: white noise stays white, so the fit is maximum likelihood
-        fit, freq, zeta = _fit_and_prune(raw, dt_s, cands.frequency_hz, cands.damping_ratio, band_hz)
-        fit, freq, zeta = _split_modes(raw, dt_s, fit, freq, zeta, band_hz)
+        fit, freq, zeta = fit_and_prune(raw, dt_s, cands.frequency_hz, cands.damping_ratio, band_hz)
+        fit, freq, zeta = split_modes(raw, dt_s, fit, freq, zeta, band_hz)
         if fit is not None:   # final pass weights each channel by its own noise level
-            fit, freq, zeta = _fit_and_prune(raw, dt_s, freq, zeta, band_hz, passes=2, noise_psd_factor=psd)
+            fit, freq, zeta = fit_and_prune(raw, dt_s, freq, zeta, band_hz, passes=2, noise_psd_factor=psd)
     else:
         fit, freq, zeta = None, cands.frequency_hz, cands.damping_ratio
     modes = []
