@@ -47,17 +47,19 @@ class ModalFit:
     converged: bool
 
 
-def basis(params: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """(n, 2K + 1) model columns for params = [f_1..f_K, ζ_1..ζ_K]: cos/sin pairs, then a constant."""
+def basis(params: np.ndarray, t: np.ndarray, constant: bool = True) -> np.ndarray:
+    """(n, 2K + 1) model columns for params = [f_1..f_K, ζ_1..ζ_K]: cos/sin pairs, then a constant
+    (left out with constant=False)."""
     k = params.size // 2
     omega = 2.0 * np.pi * params[:k]
     zeta = params[k:]
     decay = np.exp(-np.outer(t, zeta * omega))
     phase = np.outer(t, omega * np.sqrt(1.0 - zeta**2))
-    cols = np.empty((t.size, 2 * k + 1))
+    cols = np.empty((t.size, 2 * k + int(constant)))
     cols[:, 0:2 * k:2] = decay * np.cos(phase)
     cols[:, 1:2 * k:2] = decay * np.sin(phase)
-    cols[:, -1] = 1.0
+    if constant:
+        cols[:, -1] = 1.0
     return cols
 
 
@@ -66,17 +68,26 @@ class _Projection:
 
     Jacobian: Kaufman's approximation J_k = −P⊥ (∂Φ/∂θ_k) c of the variable-projection Jacobian (the
     neglected term is proportional to the residual; the approximation keeps the asymptotic covariance).
+
+    fixed: optional (n, p) columns that do not depend on `params` (other modes held fixed, and the
+    constant): projected out once, so each evaluation orthogonalises only the free modes' columns
+    (Frisch–Waugh–Lovell: the free columns' coefficients and the residual are those of the full model).
     """
 
-    def __init__(self, t: np.ndarray, data: np.ndarray):
-        self.t, self.data = t, data
+    def __init__(self, t: np.ndarray, data: np.ndarray, fixed: np.ndarray | None = None):
+        self.t = t
+        self._qf = None if fixed is None else np.linalg.qr(fixed)[0]
+        self.data = data if self._qf is None else data - self._qf @ (self._qf.T @ data)
         self._key, self._q, self._coef, self._cols = None, None, None, None
+
+    def _project_fixed(self, a):
+        return a if self._qf is None else a - self._qf @ (self._qf.T @ a)
 
     def _update(self, params):
         key = params.tobytes()
         if key != self._key:
-            self._cols = basis(params, self.t)
-            self._q, r = np.linalg.qr(self._cols)
+            self._cols = basis(params, self.t, constant=self._qf is None)
+            self._q, r = np.linalg.qr(self._project_fixed(self._cols))
             self._coef = np.linalg.lstsq(r, self._q.T @ self.data, rcond=None)[0]
             self._key = key
 
@@ -104,6 +115,7 @@ class _Projection:
         d_sin = -t * (d_sigma * sin_col - d_omega_d * cos_col)
         a, b = self._coef[2 * mode], self._coef[2 * mode + 1]          # (J, m) amplitudes of the columns
         deriv = d_cos.T[:, :, None] * a[:, None, :] + d_sin.T[:, :, None] * b[:, None, :]   # (J, n, m)
+        deriv = self._project_fixed(deriv)
         deriv -= self._q @ (self._q.T @ deriv)       # P⊥ applied to every parameter's (n, m) block
         return -deriv.reshape(columns.size, -1).T
 
@@ -180,25 +192,19 @@ def local_fit(values: np.ndarray, dt_s: float, frequency_hz, damping_ratio, free
     still fitted. Returns (frequency_hz, damping_ratio, residual sum of squares per channel). A cheap
     screen: a few parameters instead of all, used before a full `refine`."""
     t = dt_s * np.arange(values.shape[0])
-    params = np.concatenate([np.asarray(frequency_hz, float), np.asarray(damping_ratio, float)])
-    k = params.size // 2
+    freq = np.asarray(frequency_hz, float)
+    zeta = np.asarray(damping_ratio, float)
     free = np.asarray(free, dtype=int)
-    index = np.concatenate([free, free + k])
+    held = np.setdiff1d(np.arange(freq.size), free)
     lower = np.concatenate([np.full(free.size, 1e-3 / (t[-1] + dt_s)), np.full(free.size, DAMPING_BOUNDS[0])])
     upper = np.concatenate([np.full(free.size, 1.2 * band_hz), np.full(free.size, DAMPING_BOUNDS[1])])
     scale = np.sqrt(np.mean((values - values.mean(axis=0)) ** 2, axis=0))
     scale[scale == 0.0] = 1.0
-    problem = _Projection(t, values / scale)
-
-    def full(sub):
-        p = params.copy()
-        p[index] = sub
-        return p
-
-    result = optimize.least_squares(lambda sub: problem.residual(full(sub)),
-                                    np.clip(params[index], lower * (1 + 1e-9), upper * (1 - 1e-9)),
-                                    jac=lambda sub: problem.jacobian(full(sub), index), bounds=(lower, upper),
+    problem = _Projection(t, values / scale, fixed=basis(np.concatenate([freq[held], zeta[held]]), t))
+    start = np.clip(np.concatenate([freq[free], zeta[free]]), lower * (1 + 1e-9), upper * (1 - 1e-9))
+    result = optimize.least_squares(problem.residual, start, jac=problem.jacobian, bounds=(lower, upper),
                                     x_scale="jac", method="trf", xtol=1e-8, ftol=1e-8, gtol=1e-8)
-    p = full(result.x)
+    freq, zeta = freq.copy(), zeta.copy()
+    freq[free], zeta[free] = result.x[:free.size], result.x[free.size:]
     ssr = np.sum((result.fun.reshape(values.shape) * scale) ** 2, axis=0)
-    return p[:k], p[k:], ssr
+    return freq, zeta, ssr
