@@ -89,6 +89,7 @@ class ImmersedNavierStokesParticipant(NavierStokesParticipant):
         self._kin_trial = None      # of the last solve
         self._saved_kin = None
         self.slip = []              # per committed step: max slip after the forcing [m/s]
+        self.viscous_forcing = (config.get("immersed_boundary") or {}).get("viscous_forcing", "implicit")
 
     # -- FluidSolver -------------------------------------------------------------------------------------
     def initialize(self, interface: InterfaceDescription, kinematics: np.ndarray) -> None:
@@ -96,14 +97,14 @@ class ImmersedNavierStokesParticipant(NavierStokesParticipant):
             super().initialize(interface, kinematics)
             return
         from ..immersed_boundary.case_setup import body_for_case
-        from ..immersed_boundary.hooks import box_of_layout, navier_stokes_forcing
+        from ..immersed_boundary.hooks import box_of_layout
 
         s = self.solver
         self.n_nodes = interface.n_nodes
         self.interface = interface
         box = box_of_layout(s.x0, s.dx, s.layout)
         self.body = body_for_case(self.config, interface, box, self.case_dir, comm=s.mpi, layout="owned")
-        s.body_forcing = navier_stokes_forcing(self.body)
+        s.body_forcing = self._forcing_hook
         self._kin_now = np.array(kinematics, dtype=np.float64).reshape(-1, 12)
         self.body.move(self._kin_now)
         if s.rank == 0:
@@ -111,6 +112,38 @@ class ImmersedNavierStokesParticipant(NavierStokesParticipant):
                      self.body.surface.area.size, self.n_nodes, self.body.kernel.name, self.body.forcing_iterations,
                      self.body.constraint)
         self._write_fields()
+
+    def _forcing_hook(self, solver, u_star, dt, a0) -> None:
+        """Multi-direct forcing of u* (owned faces) with the forcing time step 1/a0, each iteration's
+        velocity increment diffused by the predictor's own Helmholtz operator H = I - (nu/a0) L: u* then
+        solves H u* = rhs + f/a0 with the IB force f inside the implicit viscous step. Adding f/a0 after
+        the viscous solve instead (plain direct forcing) lets the step's diffusion cross the body
+        unconstrained: an O(nu dt / h^2) splitting error, measured as C_a +46 % at D/h = 32, 50 steps per
+        period (docs/fsi.md)."""
+        shapes = [tuple(int(n) for n in solver.layout.owned_face_box(d)[1]) for d in range(3)]
+        arrays = [np.asarray(u_star[d].getArray(readonly=True)).reshape(shapes[d]).copy() for d in range(3)]
+        frozen = [np.asarray(solver.dir_mask[d], dtype=bool).reshape(shapes[d]) for d in range(3)]
+        update = None
+        if self.viscous_forcing == "implicit" and solver.nu > 0.0:
+            # TODO(NS engineer): a public accessor for the predictor's Helmholtz KSPs
+            helmholtz = solver._helmholtz_solvers(a0)
+            rhs = [v.duplicate() for v in u_star]
+            out = [v.duplicate() for v in u_star]
+
+            def update(increments):
+                result = []
+                for d in range(3):
+                    rhs[d].setArray(increments[d].ravel())
+                    out[d].set(0.0)
+                    helmholtz[d].solve(rhs[d], out[d], warm_start=False)
+                    result.append(out[d].getArray(readonly=True).reshape(shapes[d]).copy())
+                return result
+        result = self.body.force(arrays, 1.0 / a0, frozen=frozen, velocity_update=update)
+        for d in range(3):
+            u_star[d].setArray(result.velocities[d].ravel())
+        if update is not None:
+            for v in rhs + out:
+                v.destroy()
 
     def begin_step(self, t: float, dt: float) -> None:
         super().begin_step(t, dt)

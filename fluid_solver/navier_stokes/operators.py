@@ -156,7 +156,9 @@ def laplacian_csr(lay: Layout, bounds: Boundaries, d: int, dx):
             keep = live & inside & ~nb_dir
             r_all.append(rows[keep]); c_all.append(cols[keep]); v_all.append(np.full(keep.sum(), 1.0 / h2))
     diag[dmask] = 0.0
-    r_all.append(rows[live]); c_all.append(Layout.ravel(idx, counts)[live]); v_all.append(diag[live])
+    # every row keeps its diagonal entry (explicit zero on Dirichlet rows) so that I - c L can be formed
+    # in place by scale + shift without new nonzeros
+    r_all.append(rows.ravel()); c_all.append(Layout.ravel(idx, counts).ravel()); v_all.append(diag.ravel())
     r, c, v = (np.concatenate(x) for x in (r_all, c_all, v_all))
     L = sp.csr_matrix((v, (r, c)), shape=(nrow, lay.n_faces(d)))
     return L, bvec.ravel()

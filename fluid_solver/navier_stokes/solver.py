@@ -20,7 +20,6 @@ import time as _time
 import warnings
 
 import numpy as np
-import scipy.sparse as sp
 
 from .advection import SCHEMES, advection_term
 from .boundary import Boundaries
@@ -114,7 +113,8 @@ class NavierStokesSolver:
             self.D.append(petsc_matrix(PETSc, self.comm, divergence_csr(lay, self.bounds, d, self.dx),
                                        (nc_own, nc_all), (nf_own, nf_all)))
             Lcsr, bvec = laplacian_csr(lay, self.bounds, d, self.dx)
-            self.L.append(Lcsr)
+            nf_own, nf_all = lay.n_owned_faces(d), lay.n_faces(d)
+            self.L.append(petsc_matrix(PETSc, self.comm, Lcsr, (nf_own, nf_all), (nf_own, nf_all)))
             self.L_bc.append(bvec)
             m, v = dirichlet_faces(lay, self.bounds, d)
             self.dir_mask.append(m)
@@ -143,6 +143,7 @@ class NavierStokesSolver:
                 self.pressure_ksp.options["pc_type"] = "gamg"
         self.pressure_ksp.set_operator(A, interps, coarse_ops)
         self._helmholtz = {}                 # a0 -> list of 3 KrylovSolver
+        self._helmholtz_used = {}            # a0 -> last step that used it
 
         # --- state ----------------------------------------------------------------------------------
         self.u = [self.G[d].createVecLeft() for d in range(3)]     # m/s on the faces of component d
@@ -256,20 +257,23 @@ class NavierStokesSolver:
 
     # -- Helmholtz solvers -------------------------------------------------------------------------------
     def _helmholtz_solvers(self, a0: float):
+        """The three KSPs of I - (nu/a0) L_d, built on first use of a0 and kept while in use: a fixed dt
+        needs one for the SBDF1 start and one for SBDF2, variable steps one per distinct step ratio."""
         key = float(np.float64(a0))
+        self._helmholtz_used[key] = self.steps
+        # drop operators unused for two steps (the SBDF1 start once SBDF2 runs): memory at large grids
+        for old in [k for k, used in self._helmholtz_used.items() if used < self.steps - 1 and k in self._helmholtz]:
+            for ks in self._helmholtz.pop(old):
+                ks.matrix.destroy()
+                ks.destroy()
+            del self._helmholtz_used[old]
         if key not in self._helmholtz:
-            if len(self._helmholtz) >= 3:          # variable steps: keep a few, drop the oldest
-                old = next(iter(self._helmholtz))
-                for k in self._helmholtz.pop(old):
-                    k.destroy()
             solvers = []
             c = self.nu / a0
             for d in range(3):
-                nf_own, nf_all = self.layout.n_owned_faces(d), self.layout.n_faces(d)
-                start = self.u[d].getOwnershipRange()[0]
-                eye = sp.csr_matrix((np.ones(nf_own), (np.arange(nf_own), start + np.arange(nf_own))),
-                                    shape=(nf_own, nf_all))
-                H = petsc_matrix(self.PETSc, self.comm, eye - c * self.L[d], (nf_own, nf_all), (nf_own, nf_all))
+                H = self.L[d].duplicate(copy=True)
+                H.scale(-c)
+                H.shift(1.0)               # Dirichlet rows of L are empty but for a zero diagonal: -> 1
                 ks = KrylovSolver(self.PETSc, self.comm, "velocity",
                                   self.config["linear_solvers"].get("velocity"))
                 ks.set_operator(H)

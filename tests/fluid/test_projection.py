@@ -100,11 +100,16 @@ def test_petsc_options_from_the_case_reach_the_solvers():
 
 def test_helmholtz_setup_is_reused_across_steps():
     s = NavierStokesSolver(taylor_green_config(16))
-    for _ in range(4):
+    s.step(0.05)                                       # SBDF1 start: its own operator
+    first = s._helmholtz_solvers(1.0 / 0.05)
+    kept = []
+    for _ in range(3):
         s.step(0.05)
-    assert len(s._helmholtz) == 2       # one SBDF1 start operator, one SBDF2 operator for all later steps
-    s.step(0.04)                        # variable step: new a0, new operator
-    assert len(s._helmholtz) == 3
+        kept.append(s._helmholtz_solvers(1.5 / 0.05)[0])
+    assert kept[0] is kept[1] is kept[2]               # one SBDF2 operator, set up once, for all steps
+    assert len(s._helmholtz) == 1 and first[0] not in s._helmholtz.values()   # the start-up one is freed
+    s.step(0.04)                                       # variable step: new a0, new operator
+    assert len(s._helmholtz) == 2
 
 
 def test_unstable_step_fails_clearly():
