@@ -16,7 +16,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 from coupler.solver_api import FluidSolver  # noqa: E402
 
 SIZE = 160
-REPETITIONS = int(os.environ.get("FSI_BUSY_REPETITIONS", "40"))
+REPETITIONS = int(os.environ.get("FSI_BUSY_REPETITIONS", "160"))   # ~40-50 ms per solve here
 _A = np.random.default_rng(0).normal(size=(SIZE, SIZE)) / SIZE
 
 
@@ -28,11 +28,18 @@ def work(repetitions: int = REPETITIONS) -> float:
 
 
 class BusyFluid(FluidSolver):
+    """Like a real parallel fluid, the ranks meet once per solve (the loads reduction), so they work in step."""
+
+    def __init__(self, comm=None):
+        self.comm = comm
+
     def initialize(self, interface, kinematics):
         self.n = interface.n_nodes
 
     def solve(self, kinematics):
-        work()
+        checksum = work()
+        if self.comm is not None:
+            self.comm.allreduce(checksum)
         return np.zeros((self.n, 6))
 
     def commit(self):
@@ -40,6 +47,10 @@ class BusyFluid(FluidSolver):
 
 
 if __name__ == "__main__":
+    if sys.argv[1:2] == ["--solo"]:          # the same work alone, for the solo reference time
+        for _ in range(int(sys.argv[2])):
+            work()
+        sys.exit(0)
     from coupler.participant import main
 
-    sys.exit(main("fluid", factory=lambda context: BusyFluid()))
+    sys.exit(main("fluid", factory=lambda context: BusyFluid(context.comm)))

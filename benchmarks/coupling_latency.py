@@ -19,7 +19,6 @@ import subprocess
 import sys
 import tempfile
 import time
-from multiprocessing import Process
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
@@ -77,34 +76,30 @@ def latency(tmp: Path) -> list[dict]:
     return rows
 
 
-def _busy(solves: int):
-    sys.path.insert(0, str(REPO / "benchmarks"))
-    import busy_fluid
-
-    for _ in range(solves):
-        busy_fluid.work()
-
-
 def idle_cost(tmp: Path) -> dict:
-    steps = 60
+    steps = 24      # x 5 iterations = 120 solves of ~45 ms: a small fluid step each
     solves = steps * ITERATIONS
-    os.environ.update(launcher.THREAD_VARIABLES)
-    t0 = time.perf_counter()
-    procs = [Process(target=_busy, args=(solves,)) for _ in range(2)]
-    for p in procs:
-        p.start()
-    for p in procs:
-        p.join()
-    solo = time.perf_counter() - t0
+    # Solo: the same two processes, same environment (one BLAS thread each), nothing else running; timed
+    # from inside each (after its imports), like the coupled run's wall time.
+    env = dict(os.environ, **launcher.THREAD_VARIABLES)
+    code = (f"import sys, time; sys.path.insert(0, {str(REPO / 'benchmarks')!r}); import busy_fluid; "
+            f"t = time.perf_counter(); [busy_fluid.work() for _ in range({solves})]; "
+            f"print(time.perf_counter() - t)")
+    procs = [subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True, env=env)
+             for _ in range(2)]
+    solo = max(float(p.communicate()[0]) for p in procs)
     path = tmp / "idle.yaml"
     path.write_text(case_text(10, steps, fluid_ranks=2))
     summary = run(path, tmp / "ridle", fluid_command=[sys.executable, str(REPO / "benchmarks" / "busy_fluid.py")])
     coupled = summary["wall_time_s"]
     ratio = coupled / solo
+    idle_cpu = summary["coupler"]["cpu_time_s"] + summary["structure"]["cpu_time_s"]
+    fluid_cpu = summary["fluid"]["cpu_time_s"]
     print(f"idle-rank cost: busy fluid on 2 ranks, {solves} solves each: solo {solo:.2f} s, coupled "
           f"(+ idle coupler and structure, 4 processes on {launcher.available_cores()} cores) {coupled:.2f} s, "
-          f"ratio {ratio:.3f} (target <= 1.10)", flush=True)
-    return {"solo_s": solo, "coupled_s": coupled, "ratio": ratio}
+          f"ratio {ratio:.3f} (target <= 1.10); CPU time of the waiting coupler + structure "
+          f"{idle_cpu:.2f} s = {100 * idle_cpu / fluid_cpu:.1f} % of the fluid rank's {fluid_cpu:.2f} s", flush=True)
+    return {"solo_s": solo, "coupled_s": coupled, "ratio": ratio, "idle_cpu_s": idle_cpu, "fluid_cpu_s": fluid_cpu}
 
 
 def main():

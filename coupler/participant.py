@@ -78,6 +78,7 @@ class Participant:
         self.logs = logs
         self.name = f"{role} rank {connection.rank} ({socket.gethostname()})"
         self.fault = injected_fault(role, connection.rank)
+        self.cpu_start = time.process_time()
 
     def reply(self, kind, header=None, arrays=None):
         if self.is_root:
@@ -128,7 +129,9 @@ class Participant:
                         check_finite(value, f"the recorded {key!r} at step {msg.header['step']}")
                 self.reply("records", {"step": msg.header["step"]}, records)
             elif msg.kind == "finish":
-                summary = self.solver.finalize(msg.header.get("status", "completed")) or {}
+                summary = dict(self.solver.finalize(msg.header.get("status", "completed")) or {})
+                # rank 0's CPU time since it connected (start-up imports excluded)
+                summary.setdefault("cpu_time_s", round(time.process_time() - self.cpu_start, 3))
                 self.reply("finished", {"summary": summary})
                 return 0
             else:

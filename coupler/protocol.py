@@ -5,8 +5,10 @@
   (star topology).
 * A message is a small pickled header (`kind` plus fields) followed by numpy arrays sent as raw buffers.
 * Nobody ever blocks in MPI_Recv/MPI_Wait: an MPI process blocked in a receive busy-polls its core (measured
-  on this machine: two compute ranks 2.3x slower). Waiting is MPI_Test/MPI_Iprobe with a short spin and then
-  sleeps growing to `MAX_SLEEP_S`, which costs well under 1 % of a core.
+  on this machine: two compute ranks 2.3x slower). Waiting for a message is MPI_Iprobe after a short spin,
+  then sleeps in select() on a doorbell socket that every sender rings after posting (coupler/doorbell.py);
+  where no doorbell can reach (another host) or while own sends are in flight, sleeps grow with the time
+  waited (a few per cent of it) up to `MAX_SLEEP_S`.
 """
 from __future__ import annotations
 
@@ -21,7 +23,7 @@ ROLES = ("coupler", "fluid", "structure")
 TAG_HEADER = 11
 TAG_DATA = 12
 TAG_HANDSHAKE = 10
-SPIN_TESTS = 200
+SPIN_TESTS = 20           # ~20-40 us of spinning before the first sleep
 MIN_SLEEP_S = 5.0e-5
 MAX_SLEEP_S = 2.0e-3
 
@@ -39,21 +41,36 @@ class ProtocolError(RuntimeError):
     """The MPI job is not a well-formed coupled run (missing role, participant never started, ...)."""
 
 
+#: this process's doorbell once connected (None: polling schedule only)
+DOORBELL = None
+
+
 class Backoff:
-    """Spin briefly, then sleep; each pause is a small fraction of the time waited so far (bounded), so the
-    wake-up latency stays a few per cent of the wait while a long wait costs ~1/MAX_SLEEP_S wake-ups/s."""
+    """Spin briefly, then sleep. With `doorbell` (waiting for a message from peers that ring it) the sleep
+    lasts until rung or IDLE_PAUSE_S; otherwise each pause is a small fraction of the time waited so far
+    (bounded by MAX_SLEEP_S), so the wake-up latency stays a few per cent of the wait."""
 
     LATENCY_FRACTION = 0.02
 
-    def __init__(self):
+    def __init__(self, doorbell=False):
+        """doorbell: True, or a callable saying at each wait whether sleeping on the doorbell is safe now."""
         self.tests = 0
         self.start = time.monotonic()
+        self.doorbell = DOORBELL if doorbell else None
+        self.doorbell_ok = doorbell if callable(doorbell) else (lambda: True)
 
     def wait(self):
         self.tests += 1
-        if self.tests > SPIN_TESTS:
-            waited = time.monotonic() - self.start
-            time.sleep(min(MAX_SLEEP_S, max(MIN_SLEEP_S, self.LATENCY_FRACTION * waited)))
+        if self.tests <= SPIN_TESTS:
+            return
+        if self.doorbell is not None and self.doorbell_ok():
+            from coupler.doorbell import IDLE_PAUSE_S
+
+            if self.doorbell.sleep(IDLE_PAUSE_S):
+                self.tests = 0          # rung: the message is about to be visible, spin again
+            return
+        waited = time.monotonic() - self.start
+        time.sleep(min(MAX_SLEEP_S, max(MIN_SLEEP_S, self.LATENCY_FRACTION * waited)))
 
 
 def wait_all(requests, deadline: float | None = None, watch=None) -> bool:
@@ -85,10 +102,20 @@ class Message:
 class Channel:
     """One side of an intercommunicator; ranks are the remote group's ranks."""
 
-    def __init__(self, comm, name: str):
+    def __init__(self, comm, name: str, remote_doorbells=None):
         self.comm = comm
         self.name = name
         self.pending_sends: list = []
+        self.remote_doorbells = remote_doorbells     # per remote rank: (host, port) or None
+
+    @property
+    def doorbell_reaches_all(self) -> bool:
+        return (DOORBELL is not None and self.remote_doorbells is not None
+                and all(a is not None and a[0] == DOORBELL.host for a in self.remote_doorbells))
+
+    def ring(self, dest: int) -> None:
+        if DOORBELL is not None and self.remote_doorbells is not None:
+            DOORBELL.ring(self.remote_doorbells[dest])
 
     @property
     def remote_size(self) -> int:
@@ -105,6 +132,7 @@ class Channel:
             if a.size:
                 requests.append(self.comm.Isend(a, dest=dest, tag=TAG_DATA))
         self.pending_sends.append((requests, arrays))
+        self.ring(dest)
         return requests
 
     def send(self, dest, kind, header=None, arrays=None, deadline=None, watch=None) -> bool:
@@ -112,10 +140,12 @@ class Channel:
         self.reap()
         return ok
 
-    def reap(self):
-        """Forget completed sends."""
-        self.pending_sends = [(reqs, arrs) for reqs, arrs in self.pending_sends
-                              if not all(r.Test() for r in reqs)]
+    def reap(self) -> bool:
+        """Forget completed sends; True while some are still in flight."""
+        if self.pending_sends:
+            self.pending_sends = [(reqs, arrs) for reqs, arrs in self.pending_sends
+                                  if not all(r.Test() for r in reqs)]
+        return bool(self.pending_sends)
 
     def poll(self, source=None) -> Message | None:
         """A complete message if one has arrived (headers first, then its arrays), else None."""
@@ -136,7 +166,8 @@ class Channel:
         return Message(header.pop("kind"), header, arrays, sender)
 
     def receive(self, source=None, deadline=None, watch=None) -> Message | None:
-        backoff = Backoff()
+        self.reap()
+        backoff = Backoff(doorbell=self.doorbell_reaches_all and (lambda: not self.reap()))
         while True:
             msg = self.poll(source)
             if msg is not None:
@@ -236,14 +267,28 @@ def _connect(role: str, timeout_s: float) -> Connection:
                             f"(see `fsi launch CASE`)")
     if sizes["coupler"] != 1:
         raise ProtocolError(f"the MPI job has {sizes['coupler']} coupler processes; exactly one is needed")
+    global DOORBELL
+    from coupler.doorbell import Doorbell
+
+    try:
+        DOORBELL = Doorbell()
+        address = DOORBELL.address
+    except OSError:                      # no loopback UDP: polling schedule only
+        DOORBELL, address = None, None
+    addresses = world.allgather(address)
     local = world.Split(color=ROLES.index(role), key=world.Get_rank())
-    leader = {name: int(np.flatnonzero(roles == i)[0]) for i, name in enumerate(ROLES)}
+    # world ranks of each role in the order of its local ranks (Split's key is the world rank)
+    members = {name: np.flatnonzero(roles == i) for i, name in enumerate(ROLES)}
+
+    def channel(inter, other):
+        return Channel(inter, other, [addresses[w] for w in members[other]])
+
     channels = {}
     if role == "coupler":
         for other in ("fluid", "structure"):
-            inter = local.Create_intercomm(0, world, leader[other], tag=TAG_HANDSHAKE + ROLES.index(other))
-            channels[other] = Channel(inter, other)
+            inter = local.Create_intercomm(0, world, int(members[other][0]), tag=TAG_HANDSHAKE + ROLES.index(other))
+            channels[other] = channel(inter, other)
     else:
-        inter = local.Create_intercomm(0, world, leader["coupler"], tag=TAG_HANDSHAKE + ROLES.index(role))
-        channels["coupler"] = Channel(inter, "coupler")
+        inter = local.Create_intercomm(0, world, int(members["coupler"][0]), tag=TAG_HANDSHAKE + ROLES.index(role))
+        channels["coupler"] = channel(inter, "coupler")
     return Connection(role, world, local, channels, sizes)

@@ -63,7 +63,12 @@ class Postbox:
                 self.inbox.append((role, msg))
 
     def expect(self, role: str, kind: str) -> protocol.Message:
-        backoff = protocol.Backoff()
+        self._collect()
+        # sleep on the doorbell when every peer can ring it and none of our own sends is still in flight
+        # (a large send may need this process to drive it); otherwise the polling schedule
+        ringable = all(ch.doorbell_reaches_all for ch in self.channels.values())
+        backoff = protocol.Backoff(doorbell=ringable and (
+            lambda: not any(ch.pending_sends for ch in self.channels.values())))
         while True:
             self._collect()
             for i, (r, msg) in enumerate(self.inbox):
@@ -137,6 +142,7 @@ class Run:
     def __init__(self, case, results: Path, conn: protocol.Connection):
         self.case, self.results, self.conn = case, results, conn
         self.t0 = time.monotonic()
+        self.cpu0 = time.process_time()
         self.steps_done = 0
         self.time_end = 0.0
         self.iterations: list[int] = []
@@ -160,6 +166,7 @@ class Run:
                          "iterations_mean": float(its.mean()), "iterations_max": int(its.max()),
                          "nonconverged_steps": self.nonconverged},
             "ranks": dict(self.conn.sizes),
+            "coupler": {"cpu_time_s": round(time.process_time() - self.cpu0, 3)},
             **self.summary_extra,
         }
 
