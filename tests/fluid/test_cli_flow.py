@@ -57,11 +57,19 @@ def test_cavity_re100_through_the_cli(tmp_path):
 
 
 def test_two_fluid_ranks_through_the_cli_match_one(tmp_path):
-    one = fsi_run("taylor_green.yaml", tmp_path / "one", "time.end=0.125")
-    two = fsi_run("taylor_green.yaml", tmp_path / "two", "time.end=0.125", "fluid.ranks=2")
+    one = fsi_run("taylor_green.yaml", tmp_path / "one", "time.end=0.125", "output.fields_interval=5")
+    two = fsi_run("taylor_green.yaml", tmp_path / "two", "time.end=0.125", "output.fields_interval=5",
+                  "fluid.ranks=2")
     a, b = one["fluid/probes/quarter/velocity"][:], two["fluid/probes/quarter/velocity"][:]
     assert a.shape == b.shape == (10, 3)
     assert np.abs(a - b).max() < 1e-10          # solver tolerance (rtol 1e-10); measured 4e-15
+    # the fields gathered from two slabs are the one-rank fields
+    with h5py.File(tmp_path / "one" / "fluid" / "fields.h5", "r") as f1, \
+            h5py.File(tmp_path / "two" / "fluid" / "fields.h5", "r") as f2:
+        assert sorted(f1) == sorted(f2) == ["step_00000000", "step_00000005", "step_00000010"]
+        for name in ("velocity", "pressure", "vorticity_magnitude"):
+            x, y = f1[f"step_00000010/{name}"][:], f2[f"step_00000010/{name}"][:]
+            assert np.abs(x - y).max() < 1e-10 * max(1.0, np.abs(x).max())
 
 
 def test_structure_present_gets_zero_loads_until_the_ib_is_coupled(tmp_path):
