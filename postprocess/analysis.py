@@ -89,6 +89,9 @@ def analyse(results_dir, method: str = "era", band_hz: float | None = None) -> A
         probes[name] = ProbeAnalysis(name, relative[name], ident, frfs, EXCITATION_NOTES[excitation.kind])
         if ident is not None:
             notes.extend(f"probe {name}: {w}" for w in ident.warnings)
+            if not ident.modes:
+                notes.append(f"probe {name}: no mode identified (no significant oscillation in the "
+                             f"{ident.segment_length_s:.3g} s free response)")
     if len([l for l in loads.values() if np.any(l)]) > 1:
         notes.append("several loads act: each FRF divides by one load only, so it also contains the "
                      "response to the others")

@@ -21,6 +21,8 @@ from .signals import dominant_band_hz, lag_stride, reduce_rate
 from .stabilisation import select_candidates
 
 METHODS = {"era": era_poles, "lsce": lsce_poles}
+#: fewest free-response samples worth a fit (ERA needs a few block rows and columns)
+MIN_SAMPLES = 16
 DIRECTIONS = ("x", "y", "z")
 #: two modes closer than this many combined standard uncertainties are not separated by the data
 SEPARATION_SIGMAS = 3.0
@@ -106,6 +108,8 @@ def identify(values: np.ndarray, dt_s: float, start_index: int = 0, start_time_s
     """
     values = np.asarray(values, dtype=float)
     raw_all = values[start_index:]
+    if raw_all.shape[0] < MIN_SAMPLES:
+        raise ValueError(f"free response too short: {raw_all.shape[0]} samples (at least {MIN_SAMPLES})")
     live = np.ptp(raw_all, axis=0) > 0.0
     if not live.any():
         raise ValueError("the probe does not move: nothing to identify")

@@ -57,7 +57,7 @@ def classify_excitation(loads: dict[str, np.ndarray]) -> Excitation:
         moving = np.any(np.abs(load - load[-1]) > 1e-9 * scale, axis=1)
         if moving.any():
             last_change = max(last_change, int(np.flatnonzero(moving)[-1]) + 1)
-    if last_change >= active[0].shape[0] - 4:
+    if last_change >= active[0].shape[0] - 4 and last_change > 1:   # (not a pulse in the first step)
         return Excitation("sustained", last_change)
     return Excitation("impulse", last_change)
 

@@ -157,3 +157,21 @@ def test_sustained_load_gives_frf_only(tmp_path):
     assert result["excitation"] == "sustained" and probe["modes"] == [] and "FRF only" in probe["note"]
     assert [f["load_direction"] for f in probe["frf"]] == ["x", "x", "x"]
     assert (tmp_path / "frf.png").is_file()
+
+
+def test_crashed_run_history(tmp_path):
+    # a failed run: the last row is NaN (the step in progress) and one dataset is a row longer; the rows
+    # before are analysed as usual
+    rec = syn.pluck_record({"probe": PAIR_MODES[:2]}, record_s=5.0, noise_ratio=1e-3)
+    rec.displacement_m["probe"][-1] = np.nan
+    rec.loads_n["pluck"] = np.vstack([rec.loads_n["pluck"], np.zeros((1, 3))])
+    result = run(syn.write_results_folder(tmp_path, rec, SPOOL_CASE))
+    assert result["record_length_s"] == pytest.approx(5.0 - 0.005)
+    assert [round(m["frequency_hz"], 2) for m in result["modes"]] == [0.45, 1.01]
+
+
+def test_too_short_record_is_reported(tmp_path):
+    rec = syn.pluck_record({"probe": PAIR_MODES[:2]}, record_s=0.05)
+    result = run(syn.write_results_folder(tmp_path, rec))
+    assert result["modes"] == []
+    assert any("too short" in w for w in result["warnings"])
