@@ -256,6 +256,13 @@ class NavierStokesSolver:
         return {"dt_cfl": dt_cfl, "dt_diffusion": dt_diff}
 
     # -- Helmholtz solvers -------------------------------------------------------------------------------
+    def helmholtz_solvers(self, a0: float):
+        """The three `KrylovSolver`s of the viscous predictor's operators H_d = I - (nu/a0) L_d (a0 [1/s],
+        the BDF coefficient passed to the body_forcing hook), with their boundary rows: Dirichlet faces are
+        identity rows. `solvers[d].solve(rhs, x)` solves H_d x = rhs on the owned faces of component d;
+        the IB uses it to diffuse its forcing increments implicitly. Same objects the step uses (set up once)."""
+        return self._helmholtz_solvers(a0)
+
     def _helmholtz_solvers(self, a0: float):
         """The three KSPs of I - (nu/a0) L_d, built on first use of a0 and kept while in use: a fixed dt
         needs one for the SBDF1 start and one for SBDF2, variable steps one per distinct step ratio."""

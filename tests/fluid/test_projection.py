@@ -161,3 +161,18 @@ def test_body_forcing_hook_acts_on_u_star_before_the_projection():
     # to the velocity solver tolerance (rtol 1e-10 of |rhs| ~ 0.5 sqrt(n_faces)): measured 9e-12
     assert np.abs(s.u[0].getArray().mean() - (0.5 + 3 * 0.01 * 2.0)) < 1e-9
     assert s.max_divergence() < 1e-9
+
+
+def test_public_helmholtz_accessor_solves_the_predictor_operator():
+    # H_d = I - (nu/a0) L_d with identity rows on Dirichlet faces: a constant increment stays constant in a
+    # periodic box, and the solver objects are those the step uses
+    s = NavierStokesSolver(taylor_green_config(16))
+    s.step(0.05)
+    a0 = 1.0 / 0.05
+    solvers = s.helmholtz_solvers(a0)
+    assert solvers is s._helmholtz[a0]
+    rhs = s.u[0].duplicate()
+    rhs.set(0.3)
+    x = rhs.duplicate()
+    solvers[0].solve(rhs, x)
+    assert np.allclose(x.getArray(), 0.3, atol=1e-10)
