@@ -72,3 +72,21 @@ def test_plane_poiseuille_flow_driven_by_a_body_force(walls):
     errors = [poiseuille_error(n, walls) for n in (8, 16)]
     order = np.log2(errors[0] / errors[1])
     assert order > 1.9 and errors[1] < 5e-3, errors
+
+
+def test_3d_cavity_keeps_the_mirror_symmetry_about_its_mid_plane():
+    # 3D lid-driven cube (lid along x, walls everywhere), 12^3, Re 100: the flow is symmetric about
+    # z = 1/2 (u, v even, w odd). Every operator and the boundary fill must respect that to rounding.
+    n = 12
+    s = NavierStokesSolver(dict(
+        domain={"lower": [0, 0, 0], "upper": [1, 1, 1]}, base_cells=[n, n, n], density=1.0, viscosity=0.01,
+        boundaries={"x_min": "wall", "x_max": "wall", "y_min": "wall",
+                    "y_max": {"type": "wall", "velocity": [1, 0, 0]}, "z_min": "wall", "z_max": "wall"}))
+    for _ in range(50):
+        s.step(0.8 / n)
+    u, v, w = (s.u[d].getArray().reshape(s.layout.faces(d)) for d in range(3))
+    assert np.abs(u).max() > 0.5 and np.abs(w).max() > 1e-3          # a real 3D flow
+    assert np.abs(u - u[:, :, ::-1]).max() < 1e-12
+    assert np.abs(v - v[:, :, ::-1]).max() < 1e-12
+    assert np.abs(w + w[:, :, ::-1]).max() < 1e-12
+    assert s.max_divergence() < 1e-9
