@@ -1,8 +1,8 @@
 """The fluid solvers (see coupler/registry.py for the meaning of the entries)."""
 SOLVERS = {
-    "navier_stokes": {"schema": "fluid_solver.navier_stokes.schema:SCHEMA",
-                      "check": "fluid_solver.navier_stokes.schema:check",
-                      "build": "fluid_solver.navier_stokes.participant:build"},
+    "navier_stokes": {"schema": "fluid_solver.navier_stokes.immersed:SCHEMA",
+                      "check": "fluid_solver.navier_stokes.immersed:check",
+                      "build": "fluid_solver.navier_stokes.immersed:build"},
     "strip_theory": {"schema": "fluid_solver.standins.schema:STRIP_THEORY",
                      "build": "fluid_solver.standins.strip_theory:build"},
     "added_mass": {"schema": "fluid_solver.standins.schema:ADDED_MASS",

@@ -69,14 +69,16 @@ class ImmersedBody:
             self.inside = self._inside_domain(positions)
             self.operator_builds += 1
 
-    def force(self, velocities, dt: float, frozen=None) -> ForcingResult:
+    def force(self, velocities, dt: float, frozen=None, velocity_update=None) -> ForcingResult:
         """Multi-direct forcing of the face velocities (u, v, w) of the box towards the point velocities;
-        `frozen`: per-component masks of faces not to touch (Dirichlet walls)."""
+        `frozen`: per-component masks of faces not to touch (Dirichlet walls); `velocity_update`: see
+        `multi_direct_forcing`."""
         if self.operators is None:
             raise RuntimeError("ImmersedBody.move(kinematics) must be called before force()")
         self.last_result = multi_direct_forcing(velocities, dt, self.operators, self.velocities,
                                                 self.forcing_iterations, comm=self.comm, weights=self.inside,
-                                                normals=self.normals, frozen=frozen)
+                                                normals=self.normals, frozen=frozen,
+                                                velocity_update=velocity_update)
         return self.last_result
 
     def loads(self, density: float, kinematics_old: np.ndarray, kinematics_new: np.ndarray, dt: float,

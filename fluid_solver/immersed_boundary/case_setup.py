@@ -28,6 +28,11 @@ IMMERSED_BOUNDARY_PROPERTIES = {
                 "description": "distance between Lagrangian points, in grid spacings h of the finest level"},
     "constraint": {"enum": ["no_slip", "no_penetration"], "default": "no_slip",
                    "description": "no_slip: force all velocity components; no_penetration: only the normal one"},
+    "viscous_forcing": {"enum": ["implicit", "explicit"], "default": "explicit",
+                        "description": "implicit: each forcing iteration's velocity change goes through the "
+                                       "implicit viscous operator (the force is part of the viscous step); "
+                                       "explicit: added to u* after the viscous step (plain direct forcing, "
+                                       "the default: implicit measured no better, docs/fsi.md)"},
 }
 
 _DEFAULTS = {key: spec["default"] for key, spec in IMMERSED_BOUNDARY_PROPERTIES.items()}

@@ -48,7 +48,7 @@ def _interpolate(operators: BoxOperators, velocities, comm) -> np.ndarray:
 
 def multi_direct_forcing(velocities, dt: float, operators: BoxOperators, target_velocity: np.ndarray,
                          iterations: int = 3, comm=None, weights: np.ndarray | None = None,
-                         normals: np.ndarray | None = None, frozen=None) -> ForcingResult:
+                         normals: np.ndarray | None = None, frozen=None, velocity_update=None) -> ForcingResult:
     """Apply `iterations` rounds of direct forcing (see module docstring); does not modify its inputs.
 
     weights: optional (m,) mask/weights of the points that take part (e.g. 0 for points outside the
@@ -57,6 +57,10 @@ def multi_direct_forcing(velocities, dt: float, operators: BoxOperators, target_
         F_L = n n.(U_body - U_L) / dt; default: all components (no slip).
     frozen: optional per-component bool arrays (face-array shape) of faces the forcing must not change
         (Dirichlet boundary faces); the spread force there is dropped.
+    velocity_update: optional callable taking the three arrays dt * f of one iteration's spread force and
+        returning the three velocity increments to add to u* (default: the increments themselves). A
+        solver with an implicit viscous predictor passes (I - dt nu L)^-1 here, so that the forcing is
+        diffused like the rest of the momentum equation (see navier_stokes/immersed.py).
     """
     if iterations < 1:
         raise ValueError("forcing_iterations must be at least 1")
@@ -93,7 +97,12 @@ def multi_direct_forcing(velocities, dt: float, operators: BoxOperators, target_
                     spread[d][np.asarray(frozen[d]).reshape(shapes[d])] = 0.0
         for d in range(3):
             density[d] += spread[d]
-            corrected[d] += dt * spread[d]
+        if velocity_update is None:
+            increments = [dt * spread[d] for d in range(3)]
+        else:
+            increments = velocity_update([dt * spread[d] for d in range(3)])
+        for d in range(3):
+            corrected[d] += increments[d]
         interpolated = _interpolate(operators, corrected, comm)
     final = constrained(target - interpolated)
     slip.append(float(np.max(np.abs(final))) if final.size else 0.0)

@@ -50,7 +50,7 @@ def check(case) -> None:
     ib = fluid.get("immersed_boundary")
     if ib is None:
         return
-    structure = case.get("structure", {})
+    structure = case["structure"]
     diameter = (structure.get("section") or {}).get("outer_diameter")
     if diameter is not None:
         from ..immersed_boundary.case_setup import finest_spacing
@@ -89,7 +89,7 @@ class ImmersedNavierStokesParticipant(NavierStokesParticipant):
         self._kin_trial = None      # of the last solve
         self._saved_kin = None
         self.slip = []              # per committed step: max slip after the forcing [m/s]
-        self.viscous_forcing = (config.get("immersed_boundary") or {}).get("viscous_forcing", "implicit")
+        self.viscous_forcing = (config.get("immersed_boundary") or {}).get("viscous_forcing", "explicit")
 
     # -- FluidSolver -------------------------------------------------------------------------------------
     def initialize(self, interface: InterfaceDescription, kinematics: np.ndarray) -> None:

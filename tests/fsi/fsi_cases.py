@@ -1,0 +1,57 @@
+"""Small immersed-boundary set-ups shared by the tests and the verification scripts (plain dicts of case
+sections, and an in-process driver for a prescribed motion)."""
+from __future__ import annotations
+
+import numpy as np
+
+
+def oscillating_cylinder_fluid(cells_per_diameter: int, box_diameters: float = 8.0, diameter: float = 1.0,
+                               beta: float = 20.0, frequency: float = 1.0, density: float = 1000.0,
+                               faces: str = "slip", **ib) -> dict:
+    """Fluid section: quasi-2D cylinder of diameter D along z at the centre of a square box of side
+    box_diameters D, one period in z of 2 cells (z periodic), Stokes number beta = D^2 f / nu."""
+    n = int(round(cells_per_diameter * box_diameters))
+    h = diameter / cells_per_diameter
+    half = 0.5 * box_diameters * diameter
+    nu = diameter**2 * frequency / beta
+    face = {"type": faces} if faces != "outflow" else "outflow"
+    return {
+        "solver": "navier_stokes", "ranks": 1, "density": density, "viscosity": nu * density,
+        "domain": {"lower": [-half, -half, 0.0], "upper": [half, half, 2 * h]},
+        "base_cells": [n, n, 2],
+        "boundaries": {"x_min": face, "x_max": face, "y_min": face, "y_max": face,
+                       "z_min": "periodic", "z_max": "periodic"},
+        "immersed_boundary": dict({"forcing_iterations": 3, "kernel": "roma3", "retraction": 0.3}, **ib),
+    }
+
+
+def run_prescribed(participant, structure, steps: int, dt: float):
+    """Drive a fluid participant with a prescribed structure, one solve per step; returns times (n,) and
+    total forces (n, 3) [N]."""
+    participant.initialize(structure.interface(), structure.initial_kinematics())
+    times, forces = [], []
+    for step in range(steps):
+        t = step * dt
+        participant.begin_step(t, dt)
+        structure.begin_step(t, dt)
+        kin = structure.solve(None)
+        loads = participant.solve(kin)
+        participant.commit()
+        structure.commit()
+        times.append(t + dt)
+        forces.append(loads[:, 0:3].sum(axis=0))
+    return np.asarray(times), np.asarray(forces)
+
+
+def cylinder_overrides(cells_per_diameter: int, steps_per_period: int, box_diameters: float = 8.0,
+                       periods: float = 3.0, diameter: float = 0.02, frequency: float = 0.05) -> list[str]:
+    """--set overrides of cases/verification/oscillating_cylinder.yaml for another resolution: D/h, steps
+    per period, box size in diameters (z: 2 cells of h, spanned by the cylinder)."""
+    h = diameter / cells_per_diameter
+    n = int(round(cells_per_diameter * box_diameters))
+    half = 0.5 * n * h
+    period = 1.0 / frequency
+    return [f"fluid.domain.lower=[{-half}, {-half}, 0.0]", f"fluid.domain.upper=[{half}, {half}, {2 * h}]",
+            f"fluid.base_cells=[{n}, {n}, 2]", f"structure.geometry.points=[[0, 0, 0], [0, 0, {2 * h}]]",
+            f"structure.geometry.element_length={2 * h}", f"time.dt={period / steps_per_period}",
+            f"time.end={periods * period}"]

@@ -1,0 +1,38 @@
+"""Exact in-line force on a circular cylinder oscillating in a viscous fluid at rest (Stokes 1851, Wang 1968;
+REFERENCES "Added mass") and the least-squares fit of a recorded force against F = -m_a a - c v.
+
+Per unit length, for x = A sin(w t): F = -C_a rho pi D^2/4 a - c_lin v with
+G = 1 + 4 K1(ka) / (ka K0(ka)), a = D/2, k = sqrt(i w / nu), C_a = Re G, c_lin = -w Im G rho pi D^2 / 4.
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy.special import kv
+
+
+def stokes_coefficients(diameter: float, frequency: float, nu: float) -> tuple[float, float]:
+    """(C_a, c_lin / (rho pi D^2/4 w)) of the exact solution: the added-mass coefficient and the
+    dimensionless linear damping -Im G."""
+    omega = 2.0 * np.pi * frequency
+    ka = np.sqrt(1j * omega / nu) * 0.5 * diameter
+    G = 1.0 + 4.0 * kv(1, ka) / (ka * kv(0, ka))
+    return float(G.real), float(-G.imag)
+
+
+def fit_force(time, force, displacement_amplitude: float, frequency: float, density: float, diameter: float,
+              length: float, periods_skipped: float = 1.0):
+    """Least-squares fit of force(t) (N, in-line) = -m_a a(t) - c v(t) + const over whole periods after
+    the first `periods_skipped`, for x = A sin(w t); returns (C_a, -Im G equivalent) per unit length."""
+    time = np.asarray(time, dtype=float)
+    force = np.asarray(force, dtype=float)
+    omega = 2.0 * np.pi * frequency
+    period = 1.0 / frequency
+    n_periods = np.floor((time[-1] + 1e-9 * period) / period - periods_skipped)
+    keep = (time > periods_skipped * period + 1e-12) & (time <= (periods_skipped + n_periods) * period + 1e-9)
+    t = time[keep]
+    v = displacement_amplitude * omega * np.cos(omega * t)
+    a = -displacement_amplitude * omega**2 * np.sin(omega * t)
+    basis = np.stack([-a, -v, np.ones_like(t)], axis=1)
+    (m_a, c, _), *_ = np.linalg.lstsq(basis, force[keep], rcond=None)
+    scale = density * np.pi * diameter**2 / 4.0 * length
+    return m_a / scale, c / (scale * omega)
