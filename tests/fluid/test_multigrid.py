@@ -76,3 +76,13 @@ def test_warm_started_projection_needs_fewer_iterations_than_cold():
             its.append(s.step(1.0 / 64)["pressure_iterations"])
         means[mode] = np.mean(its[2:])
     assert means["default"] < means["cold"] - 0.5, means
+
+
+def test_grids_that_cannot_be_coarsened():
+    # 33 x 33 cells: no axis can be halved. The default falls back to GAMG; an explicit -pc_type mg is
+    # an input error naming the alternatives
+    cfg = cavity_config(33, 100)
+    assert NavierStokesSolver(cfg).pressure_ksp.ksp.getPC().getType() == "gamg"
+    cfg["linear_solvers"] = {"pressure": "-pc_type mg"}
+    with pytest.raises(ValueError, match="gamg or hypre"):
+        NavierStokesSolver(cfg)
