@@ -6,18 +6,18 @@ from pathlib import Path
 
 from .analysis import analyse
 from .plots import plot_displacement, plot_frf
-from .report import frequencies_document, frequency_table, load_frequencies
+from .report import frequencies_document, frequency_table, load_modes
 
 
-def compare_frequencies(compare) -> list | None:
-    """Mode frequencies [Hz] of a second results folder (e.g. the strip-theory run): its frequencies.json
-    when it has been post-processed, else analysed now (nothing is written into that folder)."""
+def compare_modes(compare) -> list | None:
+    """Structure-level modes of a second results folder (e.g. the strip-theory run): from its
+    frequencies.json when it has been post-processed, else analysed now (nothing is written there)."""
     if compare is None:
         return None
     compare = Path(compare)
     if (compare / "frequencies.json").is_file():
-        return load_frequencies(compare)
-    return [m["frequency_hz"] for m in analyse(compare).modes]
+        return load_modes(compare)
+    return analyse(compare).modes
 
 
 def run(results_dir, compare=None, method: str = "era", band_hz: float | None = None) -> dict:
@@ -28,10 +28,10 @@ def run(results_dir, compare=None, method: str = "era", band_hz: float | None = 
     """
     folder = Path(results_dir)
     analysis = analyse(folder, method=method, band_hz=band_hz)
-    cmp = compare_frequencies(compare)
+    cmp = compare_modes(compare)
     doc = frequencies_document(analysis)
     if compare is not None:
-        doc["compare"] = {"folder": str(compare), "frequencies_hz": cmp}
+        doc["compare"] = {"folder": str(compare), "frequencies_hz": [m["frequency_hz"] for m in cmp]}
     files = {"frequencies.json": folder / "frequencies.json", "frequencies.md": folder / "frequencies.md",
              "frf.png": folder / "frf.png", "displacement.png": folder / "displacement.png"}
     files["frequencies.json"].write_text(json.dumps(doc, indent=2, ensure_ascii=False))
@@ -46,4 +46,4 @@ def run(results_dir, compare=None, method: str = "era", band_hz: float | None = 
 
 def table(results_dir, compare=None) -> str:
     """The frequency table of a results folder as text (analyses it; writes nothing)."""
-    return frequency_table(analyse(results_dir), compare_frequencies(compare))
+    return frequency_table(analyse(results_dir), compare_modes(compare))

@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from .analysis import Analysis
+from .pairing import MAX_FLUID_RATIO, pair_modes, shares_from_amplitude, shares_from_vacuum
 
 
 def _clean(value):
@@ -59,13 +60,13 @@ def frequencies_document(analysis: Analysis) -> dict:
     return _clean(doc)
 
 
-def load_frequencies(folder) -> list:
-    """Structure-level mode frequencies [Hz] of an analysed results folder (its frequencies.json)."""
+def load_modes(folder) -> list:
+    """Structure-level modes (dicts with `frequency_hz`, `amplitude`, ...) of an analysed results folder
+    (its frequencies.json)."""
     doc = json.loads((Path(folder) / "frequencies.json").read_text())
     if doc.get("modes"):
-        return [m["frequency_hz"] for m in doc["modes"]]
-    freqs = sorted({m["frequency_hz"] for p in doc["probes"].values() for m in p["modes"]})
-    return freqs
+        return list(doc["modes"])
+    return sorted((m for p in doc["probes"].values() for m in p["modes"]), key=lambda m: m["frequency_hz"])
 
 
 def _fmt(value, digits=3):
@@ -77,33 +78,21 @@ def _fmt(value, digits=3):
 REPEATED_RELATIVE = 1e-5
 
 
-#: relative distance within which a comparison run's mode is taken as the same mode
-COMPARE_TOLERANCE = 0.15
-
-
-def unique_vacuum(frequencies) -> list:
-    """[(frequency [Hz], multiplicity)] with repeated eigenvalues merged."""
+def unique_vacuum(vacuum: dict | None) -> list:
+    """[(frequency [Hz], multiplicity, direction shares (3,) or None)] from modes.json, repeated
+    eigenvalues merged (their shares added)."""
+    vacuum = vacuum or {}
+    entries = vacuum.get("modes") or [{"frequency_hz": f} for f in vacuum.get("frequencies_hz") or []]
     out: list = []
-    for f in sorted(frequencies):
+    for mode in sorted(entries, key=lambda m: m["frequency_hz"]):
+        f, share = float(mode["frequency_hz"]), shares_from_vacuum(mode)
         if out and abs(f - out[-1][0]) <= REPEATED_RELATIVE * f:
-            out[-1] = (out[-1][0], out[-1][1] + 1)
+            prev = out[-1][2]
+            merged = None if prev is None or share is None else (prev + share) / np.sum(prev + share)
+            out[-1] = (out[-1][0], out[-1][1] + 1, merged)
         else:
-            out.append((f, 1))
+            out.append((f, 1, share))
     return out
-
-
-def pair_nearest(here, other, tolerance):
-    """One-to-one pairs (index in here, index in other) of frequencies within `tolerance` (relative),
-    closest first; the rest unpaired."""
-    candidates = sorted((abs(o / h - 1), i, j) for i, h in enumerate(here) for j, o in enumerate(other)
-                        if h > 0 and abs(o / h - 1) <= tolerance)
-    pairs, used_i, used_j = {}, set(), set()
-    for _, i, j in candidates:
-        if i not in used_i and j not in used_j:
-            pairs[i] = j
-            used_i.add(i)
-            used_j.add(j)
-    return pairs
 
 
 def _fmt_zeta(zeta):
@@ -112,35 +101,31 @@ def _fmt_zeta(zeta):
     return f"{100 * zeta:.2f}" if abs(zeta) >= 1e-4 else f"{100 * zeta:.1e}"
 
 
-def table_rows(analysis: Analysis, compare_frequencies=None, compare_label="strip theory"):
+def table_rows(analysis: Analysis, compare_modes=None, compare_label="strip theory"):
     """(header, rows): mode number, vacuum f, this run's f, ratio, damping, 1σ, confidence, compare f,
-    compare ratio.
-
-    Pairing with the vacuum modes: a fluid run is paired by rank (ascending frequency), as the seed
-    paper's Table 3 does — added mass lowers every frequency by a different factor, so nearness means
-    nothing; a vacuum run (fluid none) is paired with the nearest eigenfrequency within 5 % (it should
-    reproduce them). The comparison run (another fluid model of the same structure) is paired by rank when
-    both runs identified the same number of modes, else with the nearest mode within COMPARE_TOLERANCE.
-    """
-    vac = unique_vacuum((analysis.record.vacuum_modes or {}).get("frequencies_hz") or [])
+    compare ratio. Pairing (`pairing.py`): by frequency ratio and direction of motion; a vacuum run
+    against its own eigenvalues with the common factor 1. Rows in vacuum order; unpaired modes of this
+    run are placed where their frequency over the median ratio falls."""
+    vac = unique_vacuum(analysis.record.vacuum_modes)
     here = [m["frequency_hz"] for m in analysis.modes]
+    here_shares = [shares_from_amplitude(m.get("amplitude")) for m in analysis.modes]
     fluid = analysis.record.fluid_solver
     label = "vacuum (fluid: none)" if fluid == "none" else f"fluid ({fluid})"
     header = ["mode", "vacuum f [Hz]", f"{label} f [Hz]", "ratio", "damping ζ [%]", "1σ f [Hz]", "confidence"]
-    if compare_frequencies is not None:
+    if compare_modes is not None:
         header += [f"{compare_label} f [Hz]", f"{compare_label} / this run"]
-    if fluid == "none":
-        to_vac = pair_nearest(here, [v for v, _ in vac], 0.05)
-    else:
-        to_vac = {i: i for i in range(min(len(here), len(vac)))}
-    # rows: every identified mode, plus the vacuum modes nobody paired, in frequency order
-    entries = [(f, i, to_vac.get(i)) for i, f in enumerate(here)]
+    to_vac = pair_modes(here, [v[0] for v in vac], here_shares, [v[2] for v in vac],
+                        common_ratio=1.0 if fluid == "none" else None,
+                        max_ratio=None if fluid == "none" else MAX_FLUID_RATIO)
+    ratios = [here[i] / vac[j][0] for i, j in to_vac.items()]
+    typical = float(np.median(ratios)) if ratios else 1.0
+    entries = [((vac[to_vac[i]][0] if i in to_vac else f / typical), i, to_vac.get(i)) for i, f in enumerate(here)]
     paired = set(to_vac.values())
-    entries += [(v, None, j) for j, (v, _) in enumerate(vac) if j not in paired]
+    entries += [(v[0], None, j) for j, v in enumerate(vac) if j not in paired]
     entries.sort(key=lambda e: e[0])
-    cmp = list(compare_frequencies or [])
-    to_cmp = ({i: i for i in range(len(here))} if len(cmp) == len(here)
-              else pair_nearest(here, cmp, COMPARE_TOLERANCE))
+    cmp = list(compare_modes or [])
+    to_cmp = pair_modes(here, [m["frequency_hz"] for m in cmp], here_shares,
+                        [shares_from_amplitude(m.get("amplitude")) for m in cmp])
     rows = []
     for k, (_, i, j) in enumerate(entries):
         mode = analysis.modes[i] if i is not None else None
@@ -152,23 +137,22 @@ def table_rows(analysis: Analysis, compare_frequencies=None, compare_label="stri
                _fmt_zeta(mode["damping_ratio"]) if mode else "—",
                f"{mode['frequency_std_hz']:.1e}" if mode and mode["frequency_std_hz"] is not None else "—",
                mode["confidence"] if mode else "—"]
-        if compare_frequencies is not None:
-            f_cmp = compare_frequencies[to_cmp[i]] if i is not None and i in to_cmp else None
+        if compare_modes is not None:
+            f_cmp = cmp[to_cmp[i]]["frequency_hz"] if i is not None and i in to_cmp else None
             row += [_fmt(f_cmp, 4), _fmt(f_cmp / f_here if f_cmp and f_here else None, 3)]
         rows.append(row)
     return header, rows
 
 
-def frequency_table(analysis: Analysis, compare_frequencies=None, markdown=False) -> str:
+def frequency_table(analysis: Analysis, compare_modes=None, markdown=False) -> str:
     """The seed-paper Table 3 layout as text (markdown=True: a GitHub markdown table)."""
-    header, rows = table_rows(analysis, compare_frequencies)
+    header, rows = table_rows(analysis, compare_modes)
     notes = [f"case {analysis.record.case_name}: record {analysis.time_s[-1] - analysis.time_s[0] + analysis.dt_s:.2f} s, "
              f"FFT bin {1.0 / (analysis.time_s[-1] - analysis.time_s[0] + analysis.dt_s):.3f} Hz; "
              f"{analysis.probes[next(iter(analysis.probes))].excitation_note}.",
-             ("Vacuum modes paired with the nearest identified mode (within 5 %; time integration shifts high modes)"
-              if analysis.record.fluid_solver == "none" else
-              "Modes are paired by rank (ascending frequency), as in the seed paper's Table 3")
-             + "; ratio = this run / vacuum; ×2 = repeated eigenvalue (one pole in any response)."]
+             "Modes paired by frequency ratio and direction of motion (not by rank as in the seed paper's "
+             "Table 3: added mass reorders modes of different families); ratio = this run / vacuum; "
+             "×2 = repeated eigenvalue (one pole in any response)."]
     if not analysis.record.vacuum_modes:
         notes.append("No modes.json in the results folder: vacuum column empty.")
     notes += [f"WARNING: {w}" for w in analysis.warnings]
