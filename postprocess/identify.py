@@ -5,7 +5,7 @@ Why this chain (measured with benchmarks/record_length.py, see docs/postprocess.
 8 s where the refined ones need 6 s for the 11 seed-like modes at 0.1 % noise, and raw LSCE poles stay
 biased (~0.5 % in f) at any length; refined from either candidate set the result is the same maximum-
 likelihood optimum, with standard uncertainties. ERA is the default: its SVD truncation gives fewer
-spurious candidates, so the pruning and split rounds cost 2.4x less time than from LSCE.
+spurious candidates, so the pruning and split rounds cost 2.8x less time than from LSCE.
 """
 from __future__ import annotations
 
