@@ -1,0 +1,66 @@
+# The seed case with the Navier-Stokes fluid (issue 5): the same jumper, pluck and probe as
+# cases/spool_pluck.yaml (read its header), in the seed paper's fluid domain:
+#   148 phi (X) x 50 phi (Y, seabed at Y = 0) x 16 phi (Z), phi = 0.27305 m: 40.4114 x 13.6525 x 4.3688 m,
+#   X centred on the jumper's span (X = 12.5 m), Z centred on its plane;
+#   Y_min no-slip wall (the seabed), every other face outflow (du/dn = 0, p = 0).
+# Grid: uniform h = phi/4 = 0.0683 m (D/h = 4.96 on the coated D = 0.3386 m): 592 x 200 x 64 =
+# 7 577 600 cells. That is already too coarse for the IB (3 points of kernel across a pipe) and too large
+# for this machine: the case needs mesh refinement around the pipe (a later issue; refinement levels are
+# rejected by the NS check until then). At D/h = 10 a uniform grid would be 1184 x 400 x 128 = 60.6 M cells.
+# beta = D^2 f / nu ~ 1e4-1e5 here: the Stokes layer cannot be resolved, so the IB forces the normal velocity
+# only (no_penetration, with Breugem's retraction), which reproduces the potential-flow added mass
+# (docs/immersed_boundary.md) but not the viscous damping.
+case: spool_pluck_navier_stokes
+time: {dt: 0.01, end: 20.0}
+coupling:
+  scheme: implicit
+  predictor: linear
+  max_iterations: 50
+  on_max_iterations: abort
+  acceleration: {method: aitken, initial_relaxation: 0.5}
+  convergence:
+    - {data: force, relative: 1.0e-4}
+    - {data: displacement, relative: 1.0e-5, absolute: 1.0e-12}
+    - {data: velocity, relative: 1.0e-5, absolute: 1.0e-12}
+fluid:
+  solver: navier_stokes
+  ranks: 2
+  density: 1025.0                 # kg/m3
+  viscosity: 1.62e-3              # Pa s
+  domain: {lower: [-7.7057, 0.0, -2.1844], upper: [32.7057, 13.6525, 2.1844]}    # m
+  base_cells: [592, 200, 64]
+  boundaries: {x_min: outflow, x_max: outflow, y_min: wall, y_max: outflow, z_min: outflow, z_max: outflow}
+  refinement: {levels: 0}
+  immersed_boundary: {surface: generated, forcing_iterations: 3, kernel: roma3, retraction: 0.3,
+                      constraint: no_penetration}
+  probes: [{name: above_probe, point: [16.0, 6.5, 0.0]}]
+structure:
+  solver: timoshenko
+  ranks: 1
+  material: {youngs_modulus: 2.07e11, poisson_ratio: 0.29, density: 7850.0}
+  section:
+    outer_diameter: 0.27305       # m
+    inner_diameter: 0.23017       # m
+    shear_coefficient: cowper
+    coating: {thickness: 0.032766, density: 1100.0}   # m (12 % phi), kg/m3
+    contents_density: 850.0       # kg/m3 (oil)
+  geometry:
+    points: [[0.0, 1.0, 0.0], [0.0, 5.946808, 0.0], [25.0, 5.946808, 0.0], [25.0, 1.0, 0.0]]   # m
+    element_length: 0.25          # m
+    bend_radius: 1.36525          # m (5 phi)
+  supports:
+    - {point: [0.0, 1.0, 0.0], stiffness: 1.0e10, rotational_stiffness: 1.0e10}
+    - {point: [25.0, 1.0, 0.0], stiffness: 1.0e10, rotational_stiffness: 1.0e10}
+  buoyancy:
+    - {point: [6.25, 5.946808, 0.0], force: [0.0, 5000.0, 0.0]}     # N
+    - {point: [18.75, 5.946808, 0.0], force: [0.0, 5000.0, 0.0]}
+  gravity: [0.0, -9.81, 0.0]
+  axial_force: {internal_pressure: 5.0e6, external_pressure: 1.0e6}   # Pa
+  damping: {mass: 1.0e-3, stiffness: 1.0e-7}
+  integrator: newmark
+  modes: 12
+  loads:
+    - {name: pluck, type: impulse, point: [9.0, 5.946808, 0.0], force: [1.0e3, 1.0e3, 1.0e3], time: 0.0, duration: 0.01}
+  probes:
+    - {name: probe, point: [16.0, 5.946808, 0.0]}
+output: {dir: results/spool_pluck_navier_stokes, fields_interval: 100, checkpoint_interval: 500, postprocess: true}

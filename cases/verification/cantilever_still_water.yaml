@@ -1,0 +1,51 @@
+# First real FSI: a stubby cantilever pipe in a viscous liquid at rest, timoshenko + navier_stokes,
+# strongly coupled (Aitken) through the MPMD run.
+# Pipe D = 0.1 m, wall 5 mm, silicone-rubber-like (E = 1.4 MPa, rho 1100), filled with liquid (1000 kg/m3):
+# m = 1.641 + 6.362 = 8.003 kg/m. L = 0.5 m along Z, clamped at Z = 0 (1e9 springs).
+# Liquid rho_f = 1000, mu = 0.39 Pa s (nu = 3.9e-4 m^2/s): at f ~ 0.77 Hz the Stokes number
+# beta = D^2 f / nu ~ 20, so the Stokes layer (0.126 D) is resolved on the IB's terms.
+# The box spans the pipe from Z = 0 to Z = L with slip (symmetry) planes at both ends: the flow around the
+# pipe is then that of an infinitely long cylinder (quasi-2D, no tip vortex), so the added mass per
+# length is uniform: f_water = f_vac sqrt(m / (m + m_a)) with m_a = C_a(beta) rho pi D^2/4 from the Stokes
+# solution (REFERENCES "Added mass"). Box 6D x 6D with slip walls (confinement +2.8..5.7 % on the
+# potential part of C_a: concentric-container bounds).
+# Analysis: benchmarks/verify_cantilever_still_water.py; figures in docs/fsi.md.
+case: cantilever_still_water
+time: {dt: 0.0325, end: 4.0}
+coupling:
+  scheme: implicit
+  predictor: linear
+  max_iterations: 40
+  on_max_iterations: abort
+  acceleration: {method: aitken, initial_relaxation: 0.5}
+  convergence:
+    - {data: force, relative: 1.0e-4}
+    - {data: displacement, relative: 1.0e-5, absolute: 1.0e-12}
+    - {data: velocity, relative: 1.0e-5, absolute: 1.0e-12}
+fluid:
+  solver: navier_stokes
+  ranks: 1
+  density: 1000.0
+  viscosity: 0.39
+  domain: {lower: [-0.3, -0.3, 0.0], upper: [0.3, 0.3, 0.5]}
+  base_cells: [36, 36, 30]
+  boundaries: {x_min: slip, x_max: slip, y_min: slip, y_max: slip, z_min: slip, z_max: slip}
+  immersed_boundary: {surface: generated, forcing_iterations: 10, kernel: roma3, retraction: 0.3}
+structure:
+  solver: timoshenko
+  ranks: 1
+  material: {youngs_modulus: 1.4e6, poisson_ratio: 0.45, density: 1100.0}
+  section: {outer_diameter: 0.1, inner_diameter: 0.09, contents_density: 1000.0}
+  geometry:
+    points: [[0.0, 0.0, 0.0], [0.0, 0.0, 0.5]]
+    element_length: 0.05
+  supports:
+    - {point: [0.0, 0.0, 0.0], stiffness: 1.0e9, rotational_stiffness: 1.0e9}
+  gravity: [0.0, 0.0, 0.0]
+  integrator: newmark
+  modes: 4
+  loads:
+    - {name: pluck, type: impulse, point: [0.0, 0.0, 0.5], force: [1.0, 0.0, 0.0], time: 0.0}
+  probes:
+    - {name: tip, point: [0.0, 0.0, 0.5]}
+output: {dir: results/cantilever_still_water, fields_interval: 0, postprocess: false}
