@@ -55,7 +55,7 @@ def frequencies_document(analysis: Analysis) -> dict:
         "probes": probes,
         "modes": analysis.modes,
         "vacuum_frequencies_hz": (rec.vacuum_modes or {}).get("frequencies_hz"),
-        "warnings": list(analysis.warnings),
+        "warnings": list(analysis.warnings) + pairing_warnings(analysis),
     }
     return _clean(doc)
 
@@ -101,12 +101,42 @@ def _fmt_zeta(zeta):
     return f"{100 * zeta:.2f}" if abs(zeta) >= 1e-4 else f"{100 * zeta:.1e}"
 
 
+def vacuum_pairing(analysis: Analysis):
+    """(unique vacuum modes, {structure mode index: vacuum index}) — see `pairing.py`."""
+    vac = unique_vacuum(analysis.record.vacuum_modes)
+    here = [m["frequency_hz"] for m in analysis.modes]
+    shares = [shares_from_amplitude(m.get("amplitude")) for m in analysis.modes]
+    vacuum_run = analysis.record.fluid_solver == "none"
+    pairs = pair_modes(here, [v[0] for v in vac], shares, [v[2] for v in vac],
+                       common_ratio=1.0 if vacuum_run else None, max_ratio=None if vacuum_run else MAX_FLUID_RATIO)
+    return vac, pairs
+
+
+#: vacuum modes closer than this (relative) may show as one mode in a short record
+CLOSE_VACUUM_RELATIVE = 0.02
+
+
+def pairing_warnings(analysis: Analysis) -> list:
+    """Close vacuum modes of which only one was identified: the record may not separate them (the
+    fit found no evidence of a second mode, so the identification itself cannot warn)."""
+    vac, pairs = vacuum_pairing(analysis)
+    paired = set(pairs.values())
+    out = []
+    for j in range(len(vac) - 1):
+        a, b = vac[j][0], vac[j + 1][0]
+        if (b - a) <= CLOSE_VACUUM_RELATIVE * b and (j in paired) != (j + 1 in paired):
+            out.append(f"vacuum modes {a:.3f} and {b:.3f} Hz are {100 * (b - a) / b:.1f} % apart and only one "
+                       "has an identified counterpart: the record may not separate them (a longer record or "
+                       "another probe may)")
+    return out
+
+
 def table_rows(analysis: Analysis, compare_modes=None, compare_label="strip theory"):
     """(header, rows): mode number, vacuum f, this run's f, ratio, damping, 1σ, confidence, compare f,
     compare ratio. Pairing (`pairing.py`): by frequency ratio and direction of motion; a vacuum run
     against its own eigenvalues with the common factor 1. Rows in vacuum order; unpaired modes of this
     run are placed where their frequency over the median ratio falls."""
-    vac = unique_vacuum(analysis.record.vacuum_modes)
+    vac, to_vac = vacuum_pairing(analysis)
     here = [m["frequency_hz"] for m in analysis.modes]
     here_shares = [shares_from_amplitude(m.get("amplitude")) for m in analysis.modes]
     fluid = analysis.record.fluid_solver
@@ -114,9 +144,6 @@ def table_rows(analysis: Analysis, compare_modes=None, compare_label="strip theo
     header = ["mode", "vacuum f [Hz]", f"{label} f [Hz]", "ratio", "damping ζ [%]", "1σ f [Hz]", "confidence"]
     if compare_modes is not None:
         header += [f"{compare_label} f [Hz]", f"{compare_label} / this run"]
-    to_vac = pair_modes(here, [v[0] for v in vac], here_shares, [v[2] for v in vac],
-                        common_ratio=1.0 if fluid == "none" else None,
-                        max_ratio=None if fluid == "none" else MAX_FLUID_RATIO)
     ratios = [here[i] / vac[j][0] for i, j in to_vac.items()]
     typical = float(np.median(ratios)) if ratios else 1.0
     entries = [((vac[to_vac[i]][0] if i in to_vac else f / typical), i, to_vac.get(i)) for i, f in enumerate(here)]
@@ -155,7 +182,7 @@ def frequency_table(analysis: Analysis, compare_modes=None, markdown=False) -> s
              "×2 = repeated eigenvalue (one pole in any response)."]
     if not analysis.record.vacuum_modes:
         notes.append("No modes.json in the results folder: vacuum column empty.")
-    notes += [f"WARNING: {w}" for w in analysis.warnings]
+    notes += [f"WARNING: {w}" for w in analysis.warnings + pairing_warnings(analysis)]
     if markdown:
         lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
         lines += ["| " + " | ".join(r) + " |" for r in rows]

@@ -175,3 +175,17 @@ def test_too_short_record_is_reported(tmp_path):
     result = run(syn.write_results_folder(tmp_path, rec))
     assert result["modes"] == []
     assert any("too short" in w for w in result["warnings"])
+
+
+def test_unresolved_close_vacuum_pair_is_warned(tmp_path):
+    # two modes with the same shape 0.1 % apart from a 5 s record: the data look like one mode (no
+    # evidence for a second), so only modes.json can tell; the table and frequencies.json warn
+    modes = [syn.SyntheticMode(1.0, 0.01, (0.3, 1.0, 0.2)), syn.SyntheticMode(2.000, 0.01, (0.3, 1.0, 0.3)),
+             syn.SyntheticMode(2.002, 0.01, (0.3, 1.0, 0.3))]
+    rec = syn.pluck_record({"probe": modes}, record_s=5.0, noise_ratio=1e-3)
+    vacuum = {"frequencies_hz": [1.2, 2.4, 2.403], "modes": [{"frequency_hz": f, "dominant_direction": "y"}
+                                                           for f in (1.2, 2.4, 2.403)]}
+    result = run(syn.write_results_folder(tmp_path, rec, SPOOL_CASE, vacuum))
+    assert len(result["modes"]) == 2
+    assert any("2.400 and 2.403 Hz" in w and "may not separate" in w for w in result["warnings"])
+    assert "may not separate" in result["table"]
