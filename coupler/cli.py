@@ -42,6 +42,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("postprocess", help="pluck-test analysis of a results folder")
     p.add_argument("results", help="results folder of a run")
     p.add_argument("--compare", help="results folder of a second run (e.g. strip theory) for the table")
+    p.add_argument("--band", type=float, metavar="HZ", help="analyse modes below this frequency only [Hz]")
+    p.add_argument("--method", choices=["era", "lsce"], default="era",
+                   help="candidate pole finder before the maximum-likelihood fit (default era)")
     p = sub.add_parser("surface", help="write the immersed surface generated from the structure as STL")
     _case_arguments(p, output=False)
     p.add_argument("-o", "--output", required=True, help="STL file to write")
@@ -150,7 +153,8 @@ def cmd_postprocess(args) -> int:
         return EXIT_INPUT
     import postprocess
 
-    out = postprocess.run(results, compare=Path(args.compare) if args.compare else None)
+    out = postprocess.run(results, compare=Path(args.compare) if args.compare else None,
+                          method=getattr(args, "method", "era"), band_hz=getattr(args, "band", None))
     table = out.get("table") if isinstance(out, dict) else None
     if table:
         print(table)

@@ -124,7 +124,8 @@ class Channel:
     def post(self, dest: int, kind: str, header: dict | None = None, arrays: dict | None = None) -> list:
         """Start sending a message; returns the requests (keep the arrays alive until they complete)."""
         header = dict(header or {})
-        arrays = {k: np.ascontiguousarray(v) for k, v in (arrays or {}).items()}
+        # np.asarray(order="C") keeps 0-d arrays 0-d (ascontiguousarray would make them (1,))
+        arrays = {k: np.asarray(v, order="C") for k, v in (arrays or {}).items()}
         header["kind"] = kind
         header["_arrays"] = [(name, a.dtype.str, a.shape) for name, a in arrays.items()]
         requests = [self.comm.isend(header, dest=dest, tag=TAG_HEADER)]

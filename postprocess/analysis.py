@@ -69,6 +69,13 @@ def analyse(results_dir, method: str = "era", band_hz: float | None = None) -> A
     if excitation.kind == "free_decay":
         loads = {}
     relative = {name: d - d[0] for name, d in displacement.items()}
+    fitted = relative
+    if excitation.kind == "free_decay":
+        # Released from a displaced state, the equilibrium is unknown (not the first sample) and a constant
+        # offset would be fitted as a spurious pole. The first difference of the samples has the same poles
+        # (frequencies, damping) and no offset, so the free decay is identified from it.
+        relative = {name: d - d[start:].mean(axis=0) for name, d in displacement.items()}
+        fitted = {name: np.diff(d, axis=0, prepend=d[:1]) for name, d in displacement.items()}
     if band_hz is None:
         band_hz = max(dominant_band_hz(relative[n][start:], dt) for n in names)
         vacuum = (record.vacuum_modes or {}).get("frequencies_hz") or []
@@ -82,7 +89,8 @@ def analyse(results_dir, method: str = "era", band_hz: float | None = None) -> A
         ident = None
         if excitation.kind != "sustained":
             try:
-                ident = identify(relative[name], dt, start, time_s[0], method=method, band_hz=band_hz)
+                ident = identify(fitted[name], dt, start + (fitted is not relative), time_s[0], method=method,
+                                 band_hz=band_hz)
             except (ValueError, np.linalg.LinAlgError) as exc:
                 notes.append(f"probe {name}: identification failed: {exc}")
         frfs = compute_frfs(name, relative[name], loads, dt, band_hz) if loads else []

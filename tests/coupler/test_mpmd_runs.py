@@ -49,6 +49,7 @@ def test_implicit_oscillator_on_added_mass(write_case, tmp_path, method):
         t, x = h["time"][:], h["probes/body/displacement"][:, 0]
         assert h["coupling/iterations"].shape == (1000,)
         assert h["interface/force_total"].shape == (1000, 3)
+        assert h["structure/energy"].shape == (1000,)        # scalar rows stay scalars
     f = zero_crossing_frequency(t, x)
     # Discretisation error at dt = T/126: Newmark period error (w dt)^2/12 = 0.02 %, BDF2 velocity
     # differencing in the fluid (h w)^2/3 on the added-mass share = 0.06 %: 0.2 % bounds both.
