@@ -1,0 +1,103 @@
+"""Tagging cells of a level for refinement.
+
+Tags are a sparse set: an (m, 3) int64 array of unique cell indices of one level's index space, so that a
+level whose index space would not fit in memory (level 2 of a large base grid) is never allocated densely.
+
+`tag_near_points`: cells whose centre lies within `radius` [m] of any Lagrangian point, in the max norm
+(default: the regularised delta kernels are tensor products, so their support is a cube) or the Euclidean
+norm. Candidates come from a sparse separable dilation of the points' own cells; the exact test is a
+cKDTree query. `surface_radius` gives the radius that puts the whole kernel support of every point, plus
+`buffer_cells`, on the finest level.
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+
+def _unique_rows(idx: np.ndarray) -> np.ndarray:
+    return np.unique(idx, axis=0) if idx.shape[0] else idx.reshape(0, 3)
+
+
+def surface_radius(finest_dx, half_support: float, buffer_cells: int) -> float:
+    """Tag radius [m] (max norm) around each Lagrangian point for the level below the finest.
+
+    A kernel of half-width `half_support` (in finest spacings: 1.5 roma3, 2 peskin4) touches faces up to
+    that distance from the point; the cells owning those faces have centres up to half a cell further
+    out. `buffer_cells` finest cells are added so the body can move between regrids without leaving
+    the finest level."""
+    h = float(np.max(finest_dx))
+    return (half_support + 0.5 + buffer_cells) * h
+
+
+def tag_near_points(points, x0, dx, cells, radius: float, norm: str = "max") -> np.ndarray:
+    """Unique (m, 3) cell indices of the level (spacing dx [m], index space 0..cells-1, lower corner x0 [m])
+    whose centre is within `radius` [m] of any point of `points` (N, 3) [m]. norm: 'max' or 'euclidean'."""
+    pts = np.asarray(points, dtype=float).reshape(-1, 3)
+    x0, dx = np.asarray(x0, float), np.asarray(dx, float)
+    cells = np.asarray(cells, dtype=np.int64)
+    if pts.shape[0] == 0:
+        return np.zeros((0, 3), dtype=np.int64)
+    p = {"max": np.inf, "euclidean": 2}[norm]
+    own = np.floor((pts - x0) / dx).astype(np.int64)
+    # cells whose centre is within radius along axis a differ from the point's cell by at most reach[a]
+    reach = np.ceil(radius / dx + 0.5).astype(np.int64)
+    cand = _unique_rows(own)
+    for a in range(3):                       # separable dilation of the sparse set
+        offs = np.arange(-reach[a], reach[a] + 1)
+        grown = np.repeat(cand, offs.size, axis=0)
+        grown[:, a] += np.tile(offs, cand.shape[0])
+        grown = grown[(grown[:, a] >= 0) & (grown[:, a] < cells[a])]
+        cand = _unique_rows(grown)
+    if cand.shape[0] == 0:
+        return cand
+    centres = x0 + (cand + 0.5) * dx
+    dist, _ = cKDTree(pts).query(centres, k=1, p=p, distance_upper_bound=radius * (1 + 1e-12))
+    return cand[np.isfinite(dist)]
+
+
+def surface_tags(points, x0, base_dx, base_cells, levels: int, half_support: float, buffer_cells: int,
+                 norm: str = "max") -> list:
+    """Tags for `levels` refinement levels around Lagrangian points: tags[l] are level-l cells whose
+    children must exist because a child centre lies within surface_radius(h_{l+1}) of a point. A child
+    centre is at most h_{l+1}/2 per axis from its parent's centre, so level l tags with that much more
+    radius (sqrt(3) h_{l+1}/2 in the Euclidean norm). Coarser levels thereby tag bands that are twice as
+    wide in metres as the next finer one: a gradual transition, like IBAMR's per-level tagging."""
+    base_dx = np.asarray(base_dx, float)
+    base_cells = np.asarray(base_cells, dtype=np.int64)
+    out = []
+    for l in range(levels):
+        dx, child = base_dx / 2 ** l, base_dx / 2 ** (l + 1)
+        slack = 0.5 * float(np.max(child)) * (1.0 if norm == "max" else np.sqrt(3.0))
+        r = surface_radius(child, half_support, buffer_cells) + slack
+        out.append(tag_near_points(points, x0, dx, base_cells * 2 ** l, r, norm))
+    return out
+
+
+def tag_vorticity(vorticity_magnitude, threshold: float, offset=(0, 0, 0)) -> np.ndarray:
+    """Cells of a cell-centred array (one box, its lower index `offset`) with |omega| > threshold [1/s]."""
+    idx = np.argwhere(np.asarray(vorticity_magnitude) > threshold).astype(np.int64)
+    return idx + np.asarray(offset, dtype=np.int64)
+
+
+def buffer_tags(tags, n: int, cells) -> np.ndarray:
+    """Grow a tag set by n cells in every direction (a cube: max norm), clipped to the index space."""
+    tags = np.asarray(tags, dtype=np.int64).reshape(-1, 3)
+    cells = np.asarray(cells, dtype=np.int64)
+    out = _unique_rows(tags)
+    for a in range(3):
+        offs = np.arange(-n, n + 1)
+        grown = np.repeat(out, offs.size, axis=0)
+        grown[:, a] += np.tile(offs, out.shape[0])
+        out = _unique_rows(grown[(grown[:, a] >= 0) & (grown[:, a] < cells[a])])
+    return out
+
+
+def coarsen_tags(tags, ratio: int = 2) -> np.ndarray:
+    """The coarse cells containing fine tagged cells."""
+    return _unique_rows(np.floor_divide(np.asarray(tags, dtype=np.int64).reshape(-1, 3), ratio))
+
+
+def merge_tags(*sets) -> np.ndarray:
+    parts = [np.asarray(s, dtype=np.int64).reshape(-1, 3) for s in sets]
+    return _unique_rows(np.concatenate(parts, axis=0))
