@@ -50,3 +50,9 @@ def test_cantilever_in_water_through_mpmd(tmp_path):
     # added-mass share; measured in-process -0.08 %. 0.2 % bounds the discretisation with margin.
     assert abs(measured - expected) / expected < 2e-3, (measured, expected)
     assert summary["coupling"]["iterations_mean"] < 12.0     # preCICE 3.4.1 Aitken on this kind of problem: 11.95
+    post = run_fsi("postprocess", out)
+    assert post.returncode == 0, post.stderr
+    modes = json.loads((out / "frequencies.json").read_text())["probes"]["tip"]["modes"]
+    first = min(modes, key=lambda m: m["frequency_hz"])
+    assert abs(first["frequency_hz"] - expected) / expected < 2e-3
+    assert abs(first["frequency_hz"] - measured) / measured < 2e-4          # agrees with the two-mode fit

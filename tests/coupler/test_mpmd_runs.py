@@ -54,6 +54,14 @@ def test_implicit_oscillator_on_added_mass(write_case, tmp_path, method):
     # Discretisation error at dt = T/126: Newmark period error (w dt)^2/12 = 0.02 %, BDF2 velocity
     # differencing in the fluid (h w)^2/3 on the added-mass share = 0.06 %: 0.2 % bounds both.
     assert abs(f - F_EXACT) / F_EXACT < 2e-3, (f, F_EXACT)
+    if method == "aitken":
+        # the pluck-test analysis of the same run (a free decay: no loads recorded)
+        post = run_fsi("postprocess", out)
+        assert post.returncode == 0, post.stderr
+        modes = json.loads((out / "frequencies.json").read_text())["probes"]["body"]["modes"]
+        assert len(modes) == 1
+        assert abs(modes[0]["frequency_hz"] - F_EXACT) / F_EXACT < 2e-3       # same budget as above
+        assert abs(modes[0]["frequency_hz"] - f) / f < 1e-4                   # agrees with the crossings
     mean = summary["coupling"]["iterations_mean"]
     # measured: Aitken 4.35, IQN-ILS 3.00 (relative limits 1e-7 force, 1e-8 displacement/velocity)
     assert mean <= (5.0 if method == "aitken" else 3.5), mean
