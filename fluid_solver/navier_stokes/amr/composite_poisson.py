@@ -75,7 +75,7 @@ class CompositePoisson:
                     continue
                 if l == 0:
                     raise ValueError("level 0 cell without a neighbour on level 0")
-                r, c, v = self._fine_flux(l, idx[cf], nb[cf], d, s)      # flux rows over cf cells
+                r, c, v = self.fine_flux(l, idx[cf], nb[cf], d, s)      # flux rows over cf cells
                 coarse = lv.lookup(l - 1, np.floor_divide(nb[cf], 2))
                 if np.any(coarse < 0):
                     raise ValueError("coarse cell across a coarse-fine face is not a leaf: hierarchy not nested")
@@ -83,7 +83,7 @@ class CompositePoisson:
                 R += [me[cf][r], coarse[r]]; C += [c, c]; V += [scale * v, -scale * v]
         return np.concatenate(R), np.concatenate(C), np.concatenate(V)
 
-    def _fine_flux(self, l: int, fidx, nb, d: int, s: int):
+    def fine_flux(self, l: int, fidx, nb, d: int, s: int):
         """(query row, unknown, weight): h * dp/dn = g - p_f for the fine cells fidx (m, 3) whose
         neighbour nb across side s of axis d lies on level l-1."""
         lv = self.leaves
