@@ -24,7 +24,7 @@ SPECS = [{}, {"x_min": "outflow", "y_max": "outflow"},
 
 
 def build(h, spec):
-    lv = LeafNumbering(h, 2)
+    lv = LeafNumbering(h)
     cp = CompositePoisson(lv, Boundaries(spec))
     return lv, cp, CompositeMAC(cp)
 

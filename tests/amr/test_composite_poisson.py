@@ -30,8 +30,8 @@ def quasi_2d(n, levels=2):
                                    periodic=(False, False, True))
 
 
-def op(h, spec, n_ranks=1):
-    lv = LeafNumbering(h, n_ranks)
+def op(h, spec):
+    lv = LeafNumbering(h)
     return lv, CompositePoisson(lv, Boundaries(spec))
 
 

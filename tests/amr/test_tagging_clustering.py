@@ -110,6 +110,6 @@ def test_build_hierarchy_from_surface_points():
     counts = h.cell_counts()
     uniform = int(np.prod(base * 4))
     assert sum(counts) < 0.5 * uniform
-    per_rank = h.rank_cells(2)
+    per_rank = h.rank_cells()
     assert np.all(per_rank.max(axis=1) <= 1.25 * per_rank.mean(axis=1))
     print("cells per level", counts, "uniform finest", uniform, "per rank", per_rank.tolist())

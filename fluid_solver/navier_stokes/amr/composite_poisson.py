@@ -10,9 +10,10 @@ because every interior face flux enters the two cells it separates with opposite
   * a domain face: dp/dn = 0 (no entry) or p = 0 on the face (outflow): (0 - p_c) / (h/2), exactly the
     uniform solver's gradient_csr rule;
   * a coarse-fine face: the flux is computed on the fine side, (g - p_f) / h_f with the quadratic ghost
-    g of cf_interp.py, added to the fine cell and subtracted from the coarse cell across, so the coarse
-    cell receives the sum (area-weighted: the mean) of its fine fluxes; the coarse side never evaluates
-    its own coarse flux there.
+    g of cf_interp.py; the fine cell's row adds it, and the coarse cell's row subtracts the sum of the
+    4 fine fluxes through that coarse face (area-weighted: the mean), evaluated with the same fine-side
+    stencils, so both rows can be assembled by the rank that owns them and still cancel exactly; a
+    coarse flux of its own is never formed there.
 
 M is not symmetric (the ghost reads coarse cells that do not read the fine cell back): solve with GMRES
 (or BiCGStab) + AMG. Constants are in its null space (every stencil reproduces constants), and with no
@@ -70,18 +71,36 @@ class CompositePoisson:
                 cand = inside[~same]
                 if cand.size == 0:
                     continue
-                cf = cand[~lv.in_level(l, nb[cand])]           # neighbour on the coarser level
-                if cf.size == 0:                               # (the rest is covered: done from the fine side)
-                    continue
-                if l == 0:
-                    raise ValueError("level 0 cell without a neighbour on level 0")
-                r, c, v = self.fine_flux(l, idx[cf], nb[cf], d, s)      # flux rows over cf cells
-                coarse = lv.lookup(l - 1, np.floor_divide(nb[cf], 2))
-                if np.any(coarse < 0):
-                    raise ValueError("coarse cell across a coarse-fine face is not a leaf: hierarchy not nested")
+                covered = lv.in_level(l, nb[cand])
                 scale = area / hd
-                R += [me[cf][r], coarse[r]]; C += [c, c]; V += [scale * v, -scale * v]
+                cf = cand[~covered]                            # fine side: the neighbour is on level l-1
+                if cf.size:
+                    if l == 0:
+                        raise ValueError("level 0 cell without a neighbour on level 0")
+                    r, c, v = self.fine_flux(l, idx[cf], nb[cf], d, s)
+                    R.append(me[cf][r]); C.append(c); V.append(scale * v)
+                cc = cand[covered]                             # coarse side: minus the 4 fine fluxes
+                if cc.size:
+                    r, c, v, owner = self._fine_fluxes_into(l, idx[cc], nb[cc], d, s)
+                    fdx = self.h.levels[l + 1].dx            # fine face area / fine spacing
+                    R.append(me[cc][owner[r]]); C.append(c); V.append(-(np.prod(fdx) / fdx[d] ** 2) * v)
         return np.concatenate(R), np.concatenate(C), np.concatenate(V)
+
+    def _fine_fluxes_into(self, l: int, cidx, nb, d: int, s: int):
+        """The fine fluxes through the coarse face on side s (axis d) of level-l cells cidx whose neighbour
+        nb is covered: the 4 children of nb touching the face, each with its fine-side stencil, exactly as
+        the fine cell's own row computes it (so each rank assembles only its own rows and the two sides
+        still cancel). Returns (query row over 4m, unknown, weight of h_f dp/dn_fine, owner (4m,) -> m)."""
+        m = cidx.shape[0]
+        t1, t2 = [a for a in range(3) if a != d]
+        kids = np.repeat(2 * nb, 4, axis=0)
+        kids[:, d] += 0 if s == 1 else 1                   # the children on the face's side
+        kids[:, t1] += np.tile([0, 0, 1, 1], m)
+        kids[:, t2] += np.tile([0, 1, 0, 1], m)
+        across = kids.copy()
+        across[:, d] -= s                                  # fine index of the coarse cell's side
+        r, c, v = self.fine_flux(l + 1, kids, across, d, -s)
+        return r, c, v, np.repeat(np.arange(m), 4)
 
     def fine_flux(self, l: int, fidx, nb, d: int, s: int):
         """(query row, unknown, weight): h * dp/dn = g - p_f for the fine cells fidx (m, 3) whose
@@ -123,9 +142,13 @@ class CompositePoisson:
         """-M: the solver's operator (positive diagonal), as -sum_d D_d G_d is in the uniform solver."""
         return -self.flux_form_csr(rank)
 
-    def petsc_matrix(self, PETSc, comm, rank: int = 0):
-        """-M as a PETSc AIJ on comm: this rank's contiguous block of leaf rows, all columns."""
+    def petsc_matrix(self, PETSc, comm):
+        """-M as a PETSc AIJ on comm: each rank assembles its contiguous block of leaf rows (all columns).
+        The numbering must have been made for comm's size."""
         from ..operators import petsc_matrix
+        rank, size = comm.getRank(), comm.getSize()
+        if size != self.leaves.n_ranks:
+            raise ValueError(f"leaf numbering for {self.leaves.n_ranks} ranks used on a communicator of {size}")
         lo, hi = self.leaves.rank_ranges[rank]
         n_local = int(hi - lo)
         return petsc_matrix(PETSc, comm, self.matrix_csr(rank), (n_local, self.leaves.n), (n_local, self.leaves.n))

@@ -55,6 +55,7 @@ class AMRHierarchy:
     periodic: tuple
     levels: list
     nesting_width: int = 1
+    n_ranks: int = 1                 # ranks the boxes are distributed over (AMRLevel.ranks < n_ranks)
 
     @property
     def n_levels(self) -> int:
@@ -63,8 +64,9 @@ class AMRHierarchy:
     def cell_counts(self) -> list:
         return [lev.n_cells for lev in self.levels]
 
-    def rank_cells(self, n_ranks: int) -> np.ndarray:
+    def rank_cells(self) -> np.ndarray:
         """(levels, n_ranks) cells per rank and level."""
+        n_ranks = self.n_ranks
         out = np.zeros((self.n_levels, n_ranks), dtype=np.int64)
         for lev in self.levels:
             np.add.at(out[lev.index], lev.ranks, bx.volume(lev.boxes))
@@ -86,7 +88,7 @@ class AMRHierarchy:
         for k, b in enumerate(fine_boxes):
             dom = bx.refine(levels[-1].domain)[0]
             levels.append(AMRLevel(k + 1, levels[-1].dx / 2.0, dom, bx.as_boxes(b)))
-        h = cls(lower, upper, tuple(bool(p) for p in periodic), levels, nesting_width)
+        h = cls(lower, upper, tuple(bool(p) for p in periodic), levels, nesting_width, n_ranks)
         h.check()
         for lev in h.levels:
             lev.boxes, lev.ranks = balance(lev.boxes, n_ranks, aligned=lev.index > 0, max_box_cells=max_box_cells)
@@ -115,7 +117,7 @@ def build_hierarchy(lower, upper, base_cells, tags, efficiency: float = 0.7, per
         fine = bx.enforce_nesting(bx.refine(cl), coarse.boxes, coarse.domain, nesting_width) if l > 0 \
             else bx.refine(cl)
         levels.append(AMRLevel(l + 1, coarse.dx / 2.0, doms[l + 1], fine))
-    h = AMRHierarchy(lower, upper, tuple(bool(p) for p in periodic), levels, nesting_width)
+    h = AMRHierarchy(lower, upper, tuple(bool(p) for p in periodic), levels, nesting_width, n_ranks)
     h.check()
     for lev in h.levels:                                        # 3. distribution
         lev.boxes, lev.ranks = balance(lev.boxes, n_ranks, aligned=lev.index > 0)

@@ -21,9 +21,9 @@ _CHILD = np.array([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 1)], d
 
 
 class LeafNumbering:
-    def __init__(self, h: AMRHierarchy, n_ranks: int = 1):
+    def __init__(self, h: AMRHierarchy):
         self.h = h
-        self.n_ranks = n_ranks
+        self.n_ranks = n_ranks = h.n_ranks
         pieces = []                              # (rank, level, box)
         for lev in h.levels:
             finer = bx.coarsen(h.levels[lev.index + 1].boxes) if lev.index + 1 < h.n_levels else None
