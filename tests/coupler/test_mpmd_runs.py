@@ -158,3 +158,20 @@ def test_launch_prints_both_forms(write_case, tmp_path):
     assert "-m coupler" in text and "-m fluid_solver" in text and "-m structure_solver" in text
     assert "srun --ntasks=3" in text and "--multi-prog" in text and "--set time.end=1" in text
     assert "--allow-run-as-root" not in text          # cluster form: no local-only flags
+
+
+@pytest.mark.parametrize("policy", ["abort", "accept"])
+def test_max_iterations_policy_through_mpmd(write_case, tmp_path, policy):
+    proc, out, elapsed = run_case(write_case, tmp_path, "coupling.max_iterations=2",
+                                  f"coupling.on_max_iterations={policy}")
+    summary = json.loads((out / "summary.json").read_text())
+    if policy == "abort":
+        assert proc.returncode == 1 and "did not converge in 2 coupling iterations" in proc.stderr
+        assert summary["status"] == "failed" and summary["steps"] == 0
+    else:
+        assert proc.returncode == 0, proc.stderr
+        assert summary["status"] == "completed"
+        assert summary["coupling"]["nonconverged_steps"] == summary["steps"] == 20
+        with h5py.File(out / "history.h5") as h:
+            assert not h["coupling/converged"][:].any()
+            assert (h["coupling/iterations"][:] == 2).all()
