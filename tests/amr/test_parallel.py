@@ -1,0 +1,37 @@
+"""The composite Poisson matrix assembled on 2 ranks (each rank its own rows) equals the 1-rank one."""
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+HERE = Path(__file__).parent
+ROOT = HERE.parent.parent
+
+
+def mpirun(n, out):
+    cmd = ["mpiexec", "--allow-run-as-root", "--oversubscribe", "-n", str(n), sys.executable,
+           str(HERE / "parallel_poisson.py"), str(out)]
+    env = dict(os.environ, PYTHONPATH=f"{ROOT}{os.pathsep}{HERE}", OMP_NUM_THREADS="1")
+    subprocess.run(cmd, check=True, env=env, timeout=120, capture_output=True)
+    return np.load(out)
+
+
+@pytest.mark.mpi
+@pytest.mark.skipif(shutil.which("mpiexec") is None, reason="no mpiexec")
+def test_two_rank_assembly_and_solve_match_one_rank(tmp_path):
+    one = mpirun(1, tmp_path / "one.npz")
+    two = mpirun(2, tmp_path / "two.npz")
+    assert np.array_equal(one["counts"], two["counts"])
+    # load balance by cell count: every level within 25 % of the mean
+    rc = two["rank_cells"]
+    assert np.all(rc.max(axis=1) <= 1.25 * rc.mean(axis=1)), rc
+    # same operator: A x to round-off (only the summation order of duplicate entries differs)
+    assert np.abs(one["Ax"] - two["Ax"]).max() < 1e-12 * np.abs(one["Ax"]).max()
+    # both solves converged to rtol 1e-12 (p = 0 on x_max: nonsingular), so they agree far below 1e-8
+    assert one["reason"] > 0 and two["reason"] > 0
+    scale = np.abs(one["solution"]).max()
+    assert np.abs(one["solution"] - two["solution"]).max() < 1e-8 * scale
