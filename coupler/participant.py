@@ -59,7 +59,8 @@ def check_finite(array: np.ndarray, what: str) -> None:
 
 def injected_fault(role: str, rank: int):
     """Test hook: FSI_INJECT_FAULT="<role>:<rank>:<step>:<raise|nan|hang>" makes that process fail in its
-    first `solve` of that step (the failure-handling tests use it; nothing else does)."""
+    first `solve` of that step: raise (or hang) before solving, or return NaN (the failure-handling tests use
+    it; nothing else does)."""
     spec = os.environ.get("FSI_INJECT_FAULT", "")
     parts = spec.split(":")
     if len(parts) == 4 and parts[0] == role and int(parts[1]) == rank:
@@ -115,9 +116,12 @@ class Participant:
             if msg.kind == "begin":
                 self.solver.begin_step(msg.header["t"], msg.header["dt"])
             elif msg.kind == "solve":
+                faulty = self.fault is not None and self.fault[0] == msg.header["step"]
+                if faulty and self.fault[1] != "nan":
+                    self.inject()          # raise or hang before solving: the other ranks may wait in a collective
                 result = np.asarray(self.solver.solve(msg.arrays[in_name]), dtype=float).reshape(-1, width)
-                if self.fault and self.fault[0] == msg.header["step"]:
-                    result = self.inject(result)
+                if faulty:
+                    result = np.full_like(result, np.nan)
                 if self.is_root:
                     check_finite(result, f"the {out_kind} computed at step {msg.header['step']} "
                                          f"iteration {msg.header['iteration']}")
@@ -137,11 +141,8 @@ class Participant:
             else:
                 raise protocol.ProtocolError(f"{self.name}: unexpected message {msg.kind!r}")
 
-    def inject(self, result):
-        kind = self.fault[1]
-        if kind == "nan":
-            return np.full_like(result, np.nan)
-        if kind == "hang":
+    def inject(self):
+        if self.fault[1] == "hang":
             time.sleep(3600)
         raise RuntimeError(f"injected fault (FSI_INJECT_FAULT={os.environ['FSI_INJECT_FAULT']})")
 

@@ -175,3 +175,18 @@ def test_max_iterations_policy_through_mpmd(write_case, tmp_path, policy):
         with h5py.File(out / "history.h5") as h:
             assert not h["coupling/converged"][:].any()
             assert (h["coupling/iterations"][:] == 2).all()
+
+
+def test_rank_failure_inside_a_parallel_fluid_aborts_the_job(tmp_path):
+    """Fluid rank 1 raises before its solve, so fluid rank 0 waits inside a PETSc collective and cannot
+    answer the coupler's stop: the job must be aborted within stop_timeout_s, with the reason kept."""
+    out = tmp_path / "results"
+    t0 = time.monotonic()
+    proc = run_fsi("run", REPO / "cases" / "verification" / "taylor_green.yaml", "--output", out,
+                   "--set", "fluid.ranks=2", "--set", "time.end=0.25", "--set", "output.fields_interval=0",
+                   cwd=tmp_path, env={"FSI_INJECT_FAULT": "fluid:1:3:raise"})
+    assert proc.returncode == 1
+    assert time.monotonic() - t0 < 10.0 + 5.0          # 10 s for the processes, ~5 s for PETSc start-up
+    assert "fluid rank 1" in proc.stderr and "aborting the MPI job" in proc.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "failed" and "fluid rank 1" in summary["error"] and summary["steps"] == 2
