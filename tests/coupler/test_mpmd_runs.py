@@ -187,6 +187,6 @@ def test_rank_failure_inside_a_parallel_fluid_aborts_the_job(tmp_path):
                    cwd=tmp_path, env={"FSI_INJECT_FAULT": "fluid:1:3:raise"})
     assert proc.returncode == 1
     assert time.monotonic() - t0 < 10.0 + 5.0          # 10 s for the processes, ~5 s for PETSc start-up
-    assert "fluid rank 1" in proc.stderr and "aborting the MPI job" in proc.stderr
+    assert "fluid rank 1" in proc.stderr and "aborting the MPI job" in proc.stdout   # the job's stream
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "failed" and "fluid rank 1" in summary["error"] and summary["steps"] == 2
