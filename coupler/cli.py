@@ -1,6 +1,6 @@
 """`fsi`: the command line of fsi-cosim (DESIGN §5).
 
-    fsi run CASE [--set k=v]... [--output DIR]    the coupled MPMD run
+    fsi run CASE [--set k=v]... [--output DIR] [--restart DIR]   the coupled MPMD run
     fsi validate CASE [--set k=v]...              check the case, run nothing
     fsi launch CASE [--set k=v]... [--output DIR] print the mpiexec and srun --multi-prog commands
     fsi modes CASE [--output DIR]                 eigen-analysis of the structure in vacuum
@@ -34,7 +34,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="fsi", description="fsi-cosim: partitioned fluid-structure "
                                      "co-simulation (coupler + fluid + structure processes over MPI)")
     sub = parser.add_subparsers(dest="command", required=True)
-    _case_arguments(sub.add_parser("run", help="run the coupled case (MPMD)"))
+    p = sub.add_parser("run", help="run the coupled case (MPMD)")
+    _case_arguments(p)
+    p.add_argument("--restart", metavar="DIR", help="continue from a checkpoint folder, or from the latest "
+                   "checkpoint of a results folder (output.checkpoint_interval writes them)")
     _case_arguments(sub.add_parser("validate", help="check a case file"), output=False)
     _case_arguments(sub.add_parser("launch", help="print the MPMD command for clusters"))
     p = sub.add_parser("modes", help="structure eigen-analysis in vacuum")
@@ -92,12 +95,19 @@ def cmd_run(args) -> int:
 
     case = load_case(args.case, args.overrides)
     results = case.results_dir(args.output)
+    coupler_args = []
+    if args.restart:
+        from coupler import checkpoints
+
+        folder = checkpoints.resolve(args.restart)
+        checkpoints.read_coupler_state(folder, case)          # the same checks the coupler makes, before launch
+        coupler_args = ["--restart", str(folder)]
     try:
         mpi = launcher.detect_mpi()
     except FileNotFoundError as exc:
         print(f"fsi: {exc}", file=sys.stderr)
         return EXIT_FAILED
-    cmd = launcher.mpiexec_command(case, case.path, results, args.overrides, mpi)
+    cmd = launcher.mpiexec_command(case, case.path, results, args.overrides, mpi, coupler_args=coupler_args)
     results.mkdir(parents=True, exist_ok=True)
     stale = results / "summary.json"
     if stale.exists():
@@ -116,7 +126,7 @@ def cmd_run(args) -> int:
             write_json_atomic(summary_path, {"status": "failed", "error": launcher.describe_abnormal_end(tail)})
         reason = summary.get("error") or launcher.describe_abnormal_end(tail)
         print(f"fsi: {case['case']} failed: {reason}", file=sys.stderr)
-        return EXIT_INPUT if code == EXIT_INPUT else EXIT_FAILED
+        return EXIT_INPUT if EXIT_INPUT in (code, summary.get("exit_code")) else EXIT_FAILED
     c = summary["coupling"]
     print(f"fsi: {case['case']} completed: {summary['steps']} steps to t = {summary['time_end']:.6g} s in "
           f"{summary['wall_time_s']:.1f} s; coupling iterations mean {c['iterations_mean']:.2f}, "

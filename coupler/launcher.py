@@ -73,7 +73,8 @@ def participant_args(case_path, results, overrides) -> list[str]:
 
 
 def mpiexec_command(case, case_path, results, overrides=(), mpi: MPIInfo | None = None,
-                    python: str | None = None, for_cluster: bool = False) -> list[str]:
+                    python: str | None = None, for_cluster: bool = False, coupler_args=()) -> list[str]:
+    """The MPMD command line; `coupler_args` go to the coupler only (e.g. --restart DIR)."""
     mpi = mpi or detect_mpi()
     python = python or sys.executable
     counts = rank_counts(case)
@@ -94,7 +95,7 @@ def mpiexec_command(case, case_path, results, overrides=(), mpi: MPIInfo | None 
                                         ("structure", "structure_solver"))):
         if i:
             cmd.append(":")
-        cmd += ["-n", str(counts[role]), python, "-m", module, *args]
+        cmd += ["-n", str(counts[role]), python, "-m", module, *args, *(coupler_args if role == "coupler" else ())]
     return cmd
 
 

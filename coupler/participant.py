@@ -20,7 +20,7 @@ import numpy as np
 
 from coupler import protocol, registry
 from coupler.case import CaseError, CaseInputError, load_case
-from coupler.solver_api import InterfaceDescription, SolverContext
+from coupler.solver_api import InterfaceDescription, RestartUnsupported, SolverContext
 
 
 class StopRequested(Exception):
@@ -100,13 +100,38 @@ class Participant:
             check_finite(kinematics, "the initial kinematics")
             header, arrays = interface.to_arrays()
             arrays["kinematics"] = kinematics
+            header["restartable"] = self.solver.supports_restart()
             self.reply("interface", header, arrays)
         else:
             msg = self.next_message()
             assert msg.kind == "interface", msg.kind
             kinematics = msg.arrays.pop("kinematics").reshape(-1, 12)
             self.solver.initialize(InterfaceDescription.from_arrays(msg.header, msg.arrays), kinematics)
-            self.reply("ready")
+            self.reply("ready", {"restartable": self.solver.supports_restart()})
+
+    def state_file(self, folder) -> Path:
+        return Path(folder) / f"{self.role}_rank{self.conn.rank:05d}.npz"
+
+    def all_ranks_done(self) -> None:
+        """A barrier of this role's ranks that waits politely (rank 0 answers for all afterwards)."""
+        protocol.wait_all([self.conn.local.Ibarrier()])
+
+    def write_checkpoint(self, folder) -> None:
+        arrays = {k: np.asarray(v) for k, v in self.solver.checkpoint().items()}
+        path = self.state_file(folder)
+        tmp = path.with_name(path.stem + ".tmp.npz")
+        np.savez(tmp, **arrays)
+        os.replace(tmp, path)
+        self.all_ranks_done()
+
+    def read_checkpoint(self, folder) -> None:
+        path = self.state_file(folder)
+        if not path.exists():
+            raise CaseInputError(f"--restart {folder}: no {path.name} (the checkpoint was written by a run "
+                                 f"with another number of {self.role} ranks?)")
+        with np.load(path) as data:
+            self.solver.restart({k: data[k] for k in data.files})
+        self.all_ranks_done()
 
     def loop(self) -> int:
         out_kind, in_name, width = (("loads", "kinematics", 6) if self.role == "fluid"
@@ -132,6 +157,12 @@ class Participant:
                     for key, value in records.items():
                         check_finite(value, f"the recorded {key!r} at step {msg.header['step']}")
                 self.reply("records", {"step": msg.header["step"]}, records)
+            elif msg.kind == "checkpoint":
+                self.write_checkpoint(msg.header["folder"])
+                self.reply("checkpointed", {"step": msg.header["step"]})
+            elif msg.kind == "restart":
+                self.read_checkpoint(msg.header["folder"])
+                self.reply("restarted", {"step": msg.header["step"]})
             elif msg.kind == "finish":
                 summary = dict(self.solver.finalize(msg.header.get("status", "completed")) or {})
                 # rank 0's CPU time since it connected (start-up imports excluded)
@@ -208,7 +239,7 @@ def main(role: str, argv=None, factory=None) -> int:
                                      deadline=time.monotonic() + stop_timeout_s)
         return 1
     except Exception as exc:  # noqa: BLE001 - any failure must reach the coupler, not hang the run
-        input_error = isinstance(exc, CaseInputError)
+        input_error = isinstance(exc, (CaseInputError, RestartUnsupported))
         reason = f"{type(exc).__name__}: {exc}" if not input_error else str(exc)
         if not input_error:
             detail = traceback.format_exc(limit=6)

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from coupler import protocol
+from coupler import checkpoints, protocol
 from coupler.case import CaseError, load_case
 from coupler.history import History
 from coupler.progress import Progress
@@ -139,8 +139,10 @@ class RemoteSolver:
 
 
 class Run:
-    def __init__(self, case, results: Path, conn: protocol.Connection):
+    def __init__(self, case, results: Path, conn: protocol.Connection, restart: tuple | None = None):
+        """restart: (checkpoint folder, coupler state) to continue from, or None."""
         self.case, self.results, self.conn = case, results, conn
+        self.restart = restart
         self.t0 = time.monotonic()
         self.cpu0 = time.process_time()
         self.steps_done = 0
@@ -148,8 +150,13 @@ class Run:
         self.iterations: list[int] = []
         self.nonconverged = 0
         self.summary_extra = {}
-        self.log_file = open(results / "log.txt", "w", buffering=1)
-        self.history = History(results / "history.h5")
+        self.log_file = open(results / "log.txt", "a" if restart else "w", buffering=1)
+        if restart:
+            folder, state = restart
+            self.history = History(results / "history.h5", Path(state["results"]) / "history.h5", state["step"])
+            self.summary_extra["restarted_from"] = str(folder)
+        else:
+            self.history = History(results / "history.h5")
 
     def log(self, line: str, echo: bool = False) -> None:
         self.log_file.write(line + "\n")
@@ -170,8 +177,11 @@ class Run:
             **self.summary_extra,
         }
 
-    def write_summary(self, status: str, error: str | None = None) -> None:
-        write_json_atomic(self.results / "summary.json", self.summary(status, error))
+    def write_summary(self, status: str, error: str | None = None, exit_code: int | None = None) -> None:
+        summary = self.summary(status, error)
+        if exit_code is not None:
+            summary["exit_code"] = exit_code      # what `fsi run` returns (2: input error found at run time)
+        write_json_atomic(self.results / "summary.json", summary)
 
     def execute(self) -> None:
         case = self.case
@@ -185,19 +195,25 @@ class Run:
         header, arrays = interface.to_arrays()
         arrays["kinematics"] = kinematics0
         postbox.post_all("fluid", "interface", header, arrays)
-        fluid._reply("ready")
+        ready = fluid._reply("ready")
         self.log(f"interface: {interface.n_nodes} nodes; fluid {case['fluid']['solver']} on "
                  f"{self.conn.sizes['fluid']} rank(s), structure {case['structure']['solver']} on "
                  f"{self.conn.sizes['structure']} rank(s)", echo=True)
+        self.require_restart_support({"fluid": ready.header.get("restartable", False),
+                                      "structure": msg.header.get("restartable", False)})
 
         dt, t_end = case["time"]["dt"], case["time"]["end"]
         steps = int(round(t_end / dt))
         scheme = CouplingScheme(case["coupling"], self.log)
         scheme.initialize(kinematics0)
+        first = 1
+        if self.restart:
+            first = self.resume(scheme, (fluid, structure)) + 1
         interval = float(os.environ.get("FSI_PROGRESS_INTERVAL", case["output"]["progress_interval_s"]))
         progress = Progress(steps, steps * dt, interval)
         names = [m.data for m in scheme.measures]
-        for step in range(1, steps + 1):
+        checkpoint_interval = case["output"]["checkpoint_interval"]
+        for step in range(first, steps + 1):
             t = (step - 1) * dt
             result = scheme.advance(fluid, structure, step, t, dt)
             records = {}
@@ -217,8 +233,50 @@ class Run:
                 self.nonconverged += 1
                 self.log(f"step {step}: not converged after {result.iterations} iterations, accepted")
             progress.update(step, step * dt, result.iterations, result.residual)
+            if checkpoint_interval and step % checkpoint_interval == 0 and step < steps:
+                self.write_checkpoint(step, scheme, (fluid, structure))
         self.summary_extra["fluid"] = fluid.finish("completed")
         self.summary_extra["structure"] = structure.finish("completed")
+
+    def require_restart_support(self, restartable: dict) -> None:
+        if not (self.case["output"]["checkpoint_interval"] or self.restart):
+            return
+        for role, ok in restartable.items():
+            if not ok:
+                key = "--restart" if self.restart else "output.checkpoint_interval"
+                raise ParticipantFailed(f"{role} rank 0", f"{key}: the {role} solver "
+                                        f"{self.case[role]['solver']!r} cannot write or read checkpoints yet",
+                                        input_error=True)
+
+    def write_checkpoint(self, step: int, scheme, solvers) -> None:
+        folder = checkpoints.step_folder(self.results, step)
+        folder.mkdir(parents=True, exist_ok=True)
+        for solver in solvers:
+            self.postbox.post_all(solver.role, "checkpoint", {"step": step, "folder": str(folder.resolve())})
+        for solver in solvers:
+            solver._reply("checkpointed")
+        checkpoints.write_coupler_state(folder, {
+            "step": step, "dt": self.case["time"]["dt"], "results": str(self.results.resolve()),
+            "ranks": {"fluid": self.case["fluid"]["ranks"], "structure": self.case["structure"]["ranks"]},
+            "predictor": scheme.predictor, "acceleration": scheme.acceleration,
+            "kinematics_last": scheme.kinematics_last, "loads_last": scheme.loads_last,
+            "iterations": list(self.iterations), "nonconverged": self.nonconverged})
+        checkpoints.prune(self.results)
+        self.log(f"step {step}: checkpoint written to {folder}")
+
+    def resume(self, scheme, solvers) -> int:
+        folder, state = self.restart
+        for solver in solvers:
+            self.postbox.post_all(solver.role, "restart", {"step": state["step"], "folder": str(folder.resolve())})
+        for solver in solvers:
+            solver._reply("restarted")
+            solver.step = state["step"]
+        scheme.predictor, scheme.acceleration = state["predictor"], state["acceleration"]
+        scheme.kinematics_last, scheme.loads_last = state["kinematics_last"], state["loads_last"]
+        self.iterations, self.nonconverged = list(state["iterations"]), state["nonconverged"]
+        self.steps_done, self.time_end = state["step"], state["step"] * state["dt"]
+        self.log(f"restarted from {folder} at step {state['step']}", echo=True)
+        return state["step"]
 
     def close(self):
         self.history.close()
@@ -235,6 +293,7 @@ def parse_args(argv):
     parser.add_argument("case")
     parser.add_argument("--results")
     parser.add_argument("--set", action="append", default=[], dest="overrides", metavar="KEY=VALUE")
+    parser.add_argument("--restart", help="checkpoint folder, or a results folder (its latest checkpoint)")
     return parser.parse_args(argv)
 
 
@@ -242,6 +301,10 @@ def main(argv=None) -> int:
     args = parse_args(sys.argv[1:] if argv is None else argv)
     try:
         case = load_case(args.case, args.overrides)
+        restart = None
+        if args.restart:
+            folder = checkpoints.resolve(args.restart)
+            restart = (folder, checkpoints.read_coupler_state(folder, case))
     except CaseError as exc:
         print(f"fsi: invalid input: {exc}", file=sys.stderr, flush=True)
         return EXIT_INPUT
@@ -254,7 +317,7 @@ def main(argv=None) -> int:
         return EXIT_FAILED
     results = Path(args.results) if args.results else case.results_dir()
     prepare_results(case, results)
-    run = Run(case, results, conn)
+    run = Run(case, results, conn, restart)
     run.write_summary("running")
     status, error, code = "completed", None, EXIT_OK
     try:
@@ -269,7 +332,7 @@ def main(argv=None) -> int:
     if status == "failed":
         run.log(f"run failed: {error}")
         print(f"fsi: run failed: {error}", file=sys.stderr, flush=True)
-        run.write_summary(status, error)
+        run.write_summary(status, error, code)
         clean = run.postbox.stop_all(error, case["coupling"]["stop_timeout_s"]) if hasattr(run, "postbox") \
             else Postbox(conn.channels).stop_all(error, case["coupling"]["stop_timeout_s"])
         run.close()

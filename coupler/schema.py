@@ -96,8 +96,9 @@ CASE_SCHEMA = {
                 "fields_interval": {"type": "integer", "minimum": 0, "default": 0,
                                     "description": "steps between field outputs (0: none)"},
                 "checkpoint_interval": {"type": "integer", "minimum": 0, "default": 0,
-                                        "description": "reserved for checkpoint/restart, which is not implemented yet: "
-                                                       "accepted (DESIGN §4 case files use it), no effect"},
+                                        "description": "steps between checkpoints (0: none): checkpoints/step_<n>/, the "
+                                                       "last two kept; `fsi run CASE --restart DIR` continues "
+                                                       "from one"},
                 "postprocess": {"type": "boolean", "default": False,
                                 "description": "run `fsi postprocess` on the results at the end"},
                 "progress_interval_s": {"type": "number", "exclusiveMinimum": 0, "default": 2.0,

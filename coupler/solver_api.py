@@ -90,8 +90,26 @@ class InterfaceDescription:
         )
 
 
+class RestartUnsupported(NotImplementedError):
+    """The solver cannot write or read checkpoints (an input error when a case asks for them)."""
+
+
 class StepSolver(abc.ABC):
     """Common life cycle of both roles."""
+
+    def checkpoint(self) -> dict[str, np.ndarray]:
+        """The committed state (after `commit`) as plain arrays, for `checkpoints/` and `fsi run --restart`.
+        A parallel solver returns this rank's part. Together with the case it must determine the rest of the
+        run exactly: a restarted run continues to the same result as the uninterrupted one."""
+        raise RestartUnsupported(f"{type(self).__name__} cannot write checkpoints")
+
+    def restart(self, arrays: dict[str, np.ndarray]) -> None:
+        """Continue from the output of `checkpoint()` (same rank)."""
+        raise RestartUnsupported(f"{type(self).__name__} cannot restart from checkpoints")
+
+    @classmethod
+    def supports_restart(cls) -> bool:
+        return cls.checkpoint is not StepSolver.checkpoint and cls.restart is not StepSolver.restart
 
     def begin_step(self, t: float, dt: float) -> None:
         """Start the step t -> t + dt [s]; save the state every `solve` of this step starts from."""

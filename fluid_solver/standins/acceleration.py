@@ -32,6 +32,17 @@ class VelocityHistory:
     def commit(self, v_new: np.ndarray, dt: float) -> None:
         self.v_nm1, self.v_n, self.dt_prev = self.v_n, np.array(v_new, dtype=float), dt
 
+    def state(self) -> dict[str, np.ndarray]:
+        out = {"v_n": self.v_n}
+        if self.v_nm1 is not None:
+            out.update(v_nm1=self.v_nm1, dt_prev=np.array(self.dt_prev))
+        return {k: np.array(v, copy=True) for k, v in out.items()}
+
+    def set_state(self, arrays: dict[str, np.ndarray]) -> None:
+        self.v_n = np.array(arrays["v_n"])
+        self.v_nm1 = np.array(arrays["v_nm1"]) if "v_nm1" in arrays else None
+        self.dt_prev = float(arrays["dt_prev"]) if "dt_prev" in arrays else None
+
 
 class VelocityDrivenFluid(FluidSolver):
     """Base of the analytic fluids whose loads depend on the interface velocity and its time derivative:
@@ -60,3 +71,9 @@ class VelocityDrivenFluid(FluidSolver):
     def commit(self) -> dict:
         self.history.commit(self._last_velocity, self.dt)
         return {}
+
+    def checkpoint(self) -> dict[str, np.ndarray]:
+        return self.history.state()
+
+    def restart(self, arrays: dict[str, np.ndarray]) -> None:
+        self.history.set_state(arrays)

@@ -16,6 +16,12 @@ class VacuumFluid(FluidSolver):
     def commit(self) -> dict:
         return {}
 
+    def checkpoint(self) -> dict:
+        return {}
+
+    def restart(self, arrays) -> None:
+        pass
+
 
 def build(context: SolverContext) -> VacuumFluid:
     return VacuumFluid()

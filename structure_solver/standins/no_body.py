@@ -19,6 +19,12 @@ class NoBody(StructureSolver):
     def commit(self) -> dict:
         return {}
 
+    def checkpoint(self) -> dict:
+        return {}
+
+    def restart(self, arrays) -> None:
+        pass
+
 
 def build(context: SolverContext) -> NoBody:
     return NoBody()

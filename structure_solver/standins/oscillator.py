@@ -54,6 +54,12 @@ class Oscillator(StructureSolver):
         energy = 0.5 * self.m * self.v @ self.v + 0.5 * self.k @ (self.x * self.x)
         return {"probes/body/displacement": self.x.copy(), "structure/energy": np.array(energy)}
 
+    def checkpoint(self) -> dict:
+        return {"x": self.x.copy(), "v": self.v.copy(), "a": self.a.copy()}
+
+    def restart(self, arrays) -> None:
+        self.x, self.v, self.a = (np.array(arrays[k]) for k in ("x", "v", "a"))
+
 
 def build(context: SolverContext) -> Oscillator:
     s = context.case["structure"]

@@ -43,6 +43,12 @@ class PrescribedMotion(StructureSolver):
     def commit(self) -> dict:
         return {"probes/body/displacement": self.kinematics_at(self.t_new)[0, 0:3]}
 
+    def checkpoint(self) -> dict:
+        return {}            # the motion is a function of time alone
+
+    def restart(self, arrays) -> None:
+        pass
+
 
 def build(context: SolverContext) -> PrescribedMotion:
     s = context.case["structure"]

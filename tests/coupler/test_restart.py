@@ -1,0 +1,80 @@
+"""Checkpoints and `fsi run --restart`: a restarted run continues to the same result as an uninterrupted
+one (every history dataset bit for bit), into a new folder or in place; bad restarts are input errors."""
+from __future__ import annotations
+
+import shutil
+
+import h5py
+import numpy as np
+import pytest
+
+from tests.conftest import REPO, run_fsi
+
+pytestmark = pytest.mark.mpi
+OSCILLATOR = REPO / "cases" / "verification" / "oscillator_added_mass.yaml"
+CANTILEVER = REPO / "cases" / "verification" / "cantilever_strip_theory.yaml"
+
+
+def datasets(path):
+    out = {}
+    with h5py.File(path) as h:
+        h.visititems(lambda name, obj: out.__setitem__(name, obj[:]) if isinstance(obj, h5py.Dataset) else None)
+    return out
+
+
+def run(case, out, *sets, restart=None):
+    args = ["run", case, "--output", out, "--set", "output.postprocess=false"]
+    for s in sets:
+        args += ["--set", s]
+    if restart:
+        args += ["--restart", restart]
+    proc = run_fsi(*args, cwd=out.parent, timeout=300)
+    return proc
+
+
+def assert_same_history(a, b):
+    ha, hb = datasets(a / "history.h5"), datasets(b / "history.h5")
+    assert sorted(ha) == sorted(hb)
+    for name in ha:
+        assert np.array_equal(ha[name], hb[name]), name
+
+
+@pytest.mark.parametrize("case, sets", [
+    (OSCILLATOR, ["time.end=0.5", "output.checkpoint_interval=40", "coupling.acceleration.method=iqn-ils"]),
+    (CANTILEVER, ["time.end=0.3", "output.checkpoint_interval=25"]),
+])
+def test_restart_reproduces_the_uninterrupted_run(tmp_path, case, sets):
+    full = tmp_path / "full"
+    assert run(case, full, *sets).returncode == 0
+    steps = sorted(p.name for p in (full / "checkpoints").iterdir())
+    assert len(steps) == 2                                   # the last two are kept
+    # into a new folder, from the first kept checkpoint
+    again = tmp_path / "again"
+    proc = run(case, again, *sets, restart=full / "checkpoints" / steps[0])
+    assert proc.returncode == 0, proc.stderr
+    assert "restarted from" in proc.stdout
+    assert_same_history(full, again)
+    # in place, from a results folder (its latest checkpoint): the history is truncated and continued
+    inplace = tmp_path / "inplace"
+    shutil.copytree(full, inplace)
+    proc = run(case, inplace, *sets, restart=inplace)
+    assert proc.returncode == 0, proc.stderr
+    assert_same_history(full, inplace)
+
+
+def test_bad_restarts_are_input_errors(tmp_path):
+    sets = ["time.end=0.2", "output.checkpoint_interval=20"]
+    full = tmp_path / "full"
+    assert run(OSCILLATOR, full, *sets).returncode == 0
+    for extra, message in [((), "no complete checkpoint"), (("time.dt=0.001",), "time.dt")]:
+        target = full / "nothing" if not extra else full
+        proc = run(OSCILLATOR, tmp_path / "r", *sets, *extra, restart=target)
+        assert proc.returncode == 2 and message in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_solver_without_checkpoints_is_refused(tmp_path):
+    out = tmp_path / "tg"
+    proc = run(REPO / "cases" / "verification" / "taylor_green.yaml", out, "time.end=0.1",
+               "output.checkpoint_interval=2", "output.fields_interval=0")
+    assert proc.returncode == 2
+    assert "cannot write or read checkpoints" in proc.stderr
