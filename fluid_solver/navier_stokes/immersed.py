@@ -39,6 +39,18 @@ SCHEMA["properties"]["immersed_boundary"] = {
                    "moment per beam node, with the internal-fluid inertia) go back to the structure",
     "properties": copy.deepcopy(IMMERSED_BOUNDARY_PROPERTIES),
 }
+SCHEMA["properties"]["inlet_profile"] = {
+    "type": "object", "additionalProperties": False, "required": ["x_end", "max_velocity", "walls"],
+    "description": "parabolic channel profile u = 4 U_max (y - y0)(y1 - y)/(y1 - y0)^2, v = w = 0, imposed by "
+                   "direct forcing on the faces with x < x_end every step (an entrance zone behind an x_min "
+                   "inflow of the same mean velocity 2 U_max / 3): the NS inflow itself is uniform",
+    "properties": {
+        "x_end": {"type": "number", "description": "faces with x < x_end [m] are forced to the profile"},
+        "max_velocity": {"type": "number", "description": "centre-line velocity U_max [m/s]"},
+        "walls": {"type": "array", "items": {"type": "number"}, "minItems": 2, "maxItems": 2,
+                  "description": "y0, y1 [m] of the channel walls (the profile vanishes there)"},
+    },
+}
 
 
 def check(case) -> None:
@@ -47,6 +59,15 @@ def check(case) -> None:
 
     _ns_check(case)
     fluid = case["fluid"]
+    inlet = fluid.get("inlet_profile")
+    if inlet is not None:
+        face = (fluid.get("boundaries") or {}).get("x_min", "wall")
+        velocity = face.get("velocity") if isinstance(face, dict) and face.get("type") == "inflow" else None
+        mean = 2.0 * inlet["max_velocity"] / 3.0
+        if velocity is None or abs(velocity[0] - mean) > 1e-9 * max(abs(mean), 1e-300) or any(velocity[1:]):
+            raise CaseInputError(f"inlet_profile needs x_min: {{type: inflow, velocity: [{mean:.6g}, 0, 0]}} "
+                                 "(the profile's mean velocity, so the zone conserves the flux)",
+                                 ("fluid", "boundaries", "x_min"))
     ib = fluid.get("immersed_boundary")
     if ib is None:
         return
@@ -90,6 +111,10 @@ class ImmersedNavierStokesParticipant(NavierStokesParticipant):
         self._saved_kin = None
         self.slip = []              # per committed step: max slip after the forcing [m/s]
         self.viscous_forcing = (config.get("immersed_boundary") or {}).get("viscous_forcing", "explicit")
+        self.inlet = config.get("inlet_profile")
+        if self.inlet is not None:
+            self._install_inlet_profile()
+            self.solver.body_forcing = self._forcing_hook
 
     # -- FluidSolver -------------------------------------------------------------------------------------
     def initialize(self, interface: InterfaceDescription, kinematics: np.ndarray) -> None:
@@ -124,7 +149,7 @@ class ImmersedNavierStokesParticipant(NavierStokesParticipant):
         arrays = [np.asarray(u_star[d].getArray(readonly=True)).reshape(shapes[d]).copy() for d in range(3)]
         frozen = [np.asarray(solver.dir_mask[d], dtype=bool).reshape(shapes[d]) for d in range(3)]
         update = None
-        if self.viscous_forcing == "implicit" and solver.nu > 0.0:
+        if self.body is not None and self.viscous_forcing == "implicit" and solver.nu > 0.0:
             # TODO(NS engineer): a public accessor for the predictor's Helmholtz KSPs
             helmholtz = solver._helmholtz_solvers(a0)
             rhs = [v.duplicate() for v in u_star]
@@ -138,12 +163,59 @@ class ImmersedNavierStokesParticipant(NavierStokesParticipant):
                     helmholtz[d].solve(rhs[d], out[d], warm_start=False)
                     result.append(out[d].getArray(readonly=True).reshape(shapes[d]).copy())
                 return result
-        result = self.body.force(arrays, 1.0 / a0, frozen=frozen, velocity_update=update)
+        if self.body is not None:
+            result = self.body.force(arrays, 1.0 / a0, frozen=frozen, velocity_update=update)
+            arrays = result.velocities
+        if self.inlet is not None:
+            self._force_inlet(solver, arrays, frozen)
         for d in range(3):
-            u_star[d].setArray(result.velocities[d].ravel())
+            u_star[d].setArray(arrays[d].ravel())
         if update is not None:
             for v in rhs + out:
                 v.destroy()
+
+    def _profile(self, y):
+        u_max = float(self.inlet["max_velocity"])
+        y0, y1 = (float(v) for v in self.inlet["walls"])
+        return 4.0 * u_max * (y - y0) * (y1 - y) / (y1 - y0) ** 2
+
+    def _install_inlet_profile(self) -> None:
+        """Put the parabolic profile on the x_min inflow faces themselves: their Dirichlet values and the
+        matching boundary vector of the implicit Laplacian (the neighbouring faces' eliminated column).
+        Without it the uniform inflow face and a forced parabolic zone disagree cell by cell, and the
+        projection spreads the mismatch through the channel (measured: 0.5 m/s off the parabola at
+        x = 0.05 m). The explicit advection still fills its ghosts from the uniform value: the zone
+        x < x_end, forced every step, absorbs that. TODO(NS engineer): a profile option for `inflow`."""
+        s = self.solver
+        shape = tuple(int(n) for n in s.layout.owned_face_box(0)[1])
+        x, y, _ = s.face_coordinates(0)
+        x = np.broadcast_to(x, shape)
+        profile = np.broadcast_to(self._profile(y), shape)
+        mean = 2.0 * float(self.inlet["max_velocity"]) / 3.0
+        tol = 1e-9 * s.dx[0]
+        inflow = np.abs(x - s.x0[0]) < tol
+        values = np.array(s.dir_val[0], dtype=float).reshape(shape)
+        values[inflow] = profile[inflow]
+        s.dir_val[0] = values.ravel()
+        neighbour = np.abs(x - (s.x0[0] + s.dx[0])) < tol
+        b = np.array(s.L_bc[0], dtype=float).reshape(shape)
+        b[neighbour] += (profile[neighbour] - mean) / s.dx[0] ** 2
+        s.L_bc[0] = b.ravel()
+        u = s.face_array(s.u[0], 0)
+        u[inflow] = profile[inflow]
+
+    def _force_inlet(self, solver, arrays, frozen) -> None:
+        """Set the faces of the entrance zone x < x_end to the parabolic profile (u) and to 0 (v, w)."""
+        x_end, u_max = float(self.inlet["x_end"]), float(self.inlet["max_velocity"])
+        y0, y1 = (float(v) for v in self.inlet["walls"])
+        for d in range(3):
+            x, y, _ = solver.face_coordinates(d)
+            zone = np.broadcast_to(x < x_end, arrays[d].shape) & ~frozen[d]
+            target = 0.0
+            if d == 0:
+                yy = np.broadcast_to(y, arrays[d].shape)
+                target = (4.0 * u_max * (yy - y0) * (y1 - yy) / (y1 - y0) ** 2)[zone]
+            arrays[d][zone] = target
 
     def begin_step(self, t: float, dt: float) -> None:
         super().begin_step(t, dt)

@@ -37,3 +37,22 @@ def test_two_fluid_ranks_give_the_one_rank_force(tmp_path):
     F1, F2 = one["interface/force_total"], two["interface/force_total"]
     assert F1.shape == (10, 3) and np.abs(F1[:, 0]).max() > 0
     np.testing.assert_allclose(F2, F1, rtol=0, atol=1e-7 * np.abs(F1).max())
+
+
+def test_first_fsi_cantilever_in_still_liquid(tmp_path):
+    # timoshenko + navier_stokes, Aitken, coarse grid D/h = 5 (32 x 32 x 24 cells), 2 s (1.6 periods).
+    # Reference f_vac sqrt(m / (m + m_a)) with C_a(beta ~ 20) from Stokes, plus 2.5-5 % confinement of the
+    # 6.4 D box. The direct-forcing IB overestimates C_a by O(h) (oscillating cylinder: +17 % at D/h = 8,
+    # +7 % at 16), so at D/h = 5 the frequency comes out low: measured -13.8 % (docs/fsi.md; -x % at
+    # D/h = 7.5 and 10). Asserted: error between -20 % and -5 %, damping ratio within 30 % of Stokes
+    # (measured -10 %), every step converged in <= 12 Aitken iterations (measured mean 8.2, max 9).
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    from verify_cantilever_still_water import analyse
+
+    out = tmp_path / "cantilever"
+    fsi_run("cantilever_still_water.yaml", out, "fluid.base_cells=[32, 32, 24]", "time.end=2.0")
+    r = analyse(out, f_vac=1.24354)     # `fsi modes` of the case (timoshenko, 12 elements): 1.2435 Hz
+    assert -0.20 < r["frequency_error"] < -0.05, r
+    assert abs(r["zeta_measured"] / r["zeta_reference"] - 1.0) < 0.3, r
+    assert r["iterations_max"] <= 12 and r["steps"] == 62, r
+    assert r["f_measured_undamped_hz"] < 0.7 * r["f_vac_hz"]        # the liquid's added mass is felt
