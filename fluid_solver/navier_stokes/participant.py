@@ -80,6 +80,31 @@ class NavierStokesParticipant(FluidSolver):
             "time_s": {k: round(v, 3) for k, v in s.timers.items()},
         }}
 
+    # -- checkpoint / restart (this rank's part) --------------------------------------------------------
+    def checkpoint(self) -> dict[str, np.ndarray]:
+        s = self.solver.get_state()
+        out = {f"u{d}": s["u"][d] for d in range(3)}
+        out.update(p=s["p"], phi=s["phi"], t=np.array(s["t"]), steps=np.array(s["steps"]),
+                   pressure_iterations=np.asarray(self._pressure_iterations, dtype=float))
+        for key in ("u_prev", "N_prev"):
+            if s[key] is not None:
+                out.update({f"{key}{d}": s[key][d] for d in range(3)})
+        if s["dt_prev"] is not None:
+            out["dt_prev"] = np.array(s["dt_prev"])
+        return out
+
+    def restart(self, arrays: dict[str, np.ndarray]) -> None:
+        def triple(key):
+            return [np.array(arrays[f"{key}{d}"]) for d in range(3)] if f"{key}0" in arrays else None
+
+        self.solver.set_state({
+            "u": triple("u"), "p": np.array(arrays["p"]), "phi": np.array(arrays["phi"]),
+            "u_prev": triple("u_prev"), "N_prev": triple("N_prev"),
+            "dt_prev": float(arrays["dt_prev"]) if "dt_prev" in arrays else None,
+            "t": float(arrays["t"]), "steps": int(arrays["steps"])})
+        self._pressure_iterations = [int(i) for i in arrays["pressure_iterations"]]
+        self._saved, self._stepped = None, False
+
     # -- fields ------------------------------------------------------------------------------------------
     def _write_fields(self) -> None:
         if self.fields_interval <= 0:

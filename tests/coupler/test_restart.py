@@ -72,9 +72,31 @@ def test_bad_restarts_are_input_errors(tmp_path):
         assert proc.returncode == 2 and message in proc.stderr and "Traceback" not in proc.stderr
 
 
-def test_solver_without_checkpoints_is_refused(tmp_path):
-    out = tmp_path / "tg"
-    proc = run(REPO / "cases" / "verification" / "taylor_green.yaml", out, "time.end=0.1",
-               "output.checkpoint_interval=2", "output.fields_interval=0")
-    assert proc.returncode == 2
-    assert "cannot write or read checkpoints" in proc.stderr
+def test_navier_stokes_restart_on_two_ranks(tmp_path):
+    sets = ["time.end=0.5", "output.checkpoint_interval=10", "output.fields_interval=0", "fluid.ranks=2"]
+    case = REPO / "cases" / "verification" / "cavity_re100.yaml"
+    full, again = tmp_path / "full", tmp_path / "again"
+    assert run(case, full, *sets).returncode == 0
+    proc = run(case, again, *sets, restart=full)
+    assert proc.returncode == 0, proc.stderr
+    assert_same_history(full, again)
+
+
+def test_solver_without_checkpoints_is_refused(tmp_path, write_case):
+    """A solver of the researcher's own without checkpoint()/restart() (benchmarks/busy_fluid.py)."""
+    import subprocess
+    import sys
+
+    from coupler import launcher
+    from coupler.case import load_case
+    from tests.conftest import OSCILLATOR_CASE
+
+    path = write_case(OSCILLATOR_CASE)
+    case = load_case(path, ["output.checkpoint_interval=5"])
+    cmd = launcher.mpiexec_command(case, path, tmp_path / "r", ["output.checkpoint_interval=5"])
+    i = cmd.index("fluid_solver")
+    cmd = cmd[:i - 2] + [sys.executable, str(REPO / "benchmarks" / "busy_fluid.py")] + cmd[i + 1:]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=60, cwd=REPO)
+    assert proc.returncode != 0
+    assert "output.checkpoint_interval: the fluid solver 'added_mass' cannot write or read checkpoints" in (
+        proc.stdout + proc.stderr)
