@@ -24,6 +24,15 @@ from .hierarchy import build_hierarchy
 from .leaves import LeafNumbering
 from .tagging import surface_tags
 
+MG_SOLVERS = {   # composite geometric multigrid (composite_mg.py), coarsest level LU
+    "gmres+composite mg": "-ksp_type gmres -mg_levels_ksp_type chebyshev -mg_levels_pc_type jacobi "
+                          "-mg_coarse_pc_type lu",
+    "bcgs+composite mg": "-ksp_type bcgs -mg_levels_ksp_type chebyshev -mg_levels_pc_type jacobi "
+                         "-mg_coarse_pc_type lu",
+    # CG on the mildly nonsymmetric operator: converges here, but nothing guarantees it
+    "cg+composite mg": "-ksp_type cg -mg_levels_ksp_type chebyshev -mg_levels_pc_type jacobi "
+                       "-mg_coarse_pc_type lu",
+}
 SOLVERS = {
     "bcgs+gamg": "-ksp_type bcgs -pc_type gamg",
     "gmres+gamg": "-ksp_type gmres -pc_type gamg",
@@ -31,9 +40,10 @@ SOLVERS = {
 }
 
 
-def _ksp(PETSc, A, options, prefix):
-    ksp = PETSc.KSP().create()
-    ksp.setOperators(A)
+def _ksp(PETSc, A, options, prefix, ksp=None):
+    if ksp is None:
+        ksp = PETSc.KSP().create()
+        ksp.setOperators(A)
     ksp.setOptionsPrefix(prefix)
     opts = PETSc.Options()
     pairs = parse_options(options + " -ksp_rtol 1e-8 -ksp_norm_type unpreconditioned")
@@ -100,8 +110,8 @@ def main(argv=None):
     t0 = time.perf_counter()
     lv = LeafNumbering(h)
     t["numbering"] = time.perf_counter() - t0
-    cp = CompositePoisson(lv, Boundaries({"x_min": "outflow", "x_max": "outflow",
-                                          "z_min": "periodic", "z_max": "periodic"}))
+    cp_bounds = Boundaries({"x_min": "outflow", "x_max": "outflow", "z_min": "periodic", "z_max": "periodic"})
+    cp = CompositePoisson(lv, cp_bounds)
     t0 = time.perf_counter()
     A_csr = cp.matrix_csr()
     t["poisson assembly"] = time.perf_counter() - t0
@@ -130,6 +140,17 @@ def main(argv=None):
         us = ts / lv.n * 1e6
         print(f"{name}: {its} its (reason {reason}), setup {setup:.2f} s, solve {us:.2f} us/unknown = "
               f"{us / ref:.1f} x reference")
+    from .composite_mg import configure_pcmg, levels
+    t0 = time.perf_counter()
+    mats, Ps = levels(h, cp_bounds)
+    for name, opts in MG_SOLVERS.items():
+        ksp = PETSc.KSP().create()
+        pm = configure_pcmg(PETSc, ksp, mats, Ps)
+        ksp, setup = _ksp(PETSc, pm[0], opts, name.replace("+", "_").replace(" ", "_") + "_", ksp)
+        ts, its, reason = _timed_solve(ksp, b)
+        us = ts / lv.n * 1e6
+        print(f"{name} ({len(mats)} levels): {its} its (reason {reason}), levels + setup "
+              f"{time.perf_counter() - t0 - 3 * ts:.2f} s, solve {us:.2f} us/unknown = {us / ref:.1f} x reference")
 
 
 if __name__ == "__main__":

@@ -1,0 +1,105 @@
+"""Geometric multigrid for the composite Poisson operator (FAC-like levels as one PETSc PCMG).
+
+Levels, finest first: C_L = all leaves of the hierarchy; C_{k-1} = the hierarchy without its levels
+above k-1 (the finest level's cells are replaced by their parents); ... C_0 = the base grid; then the
+base grid halved (multigrid.coarsen_counts) while it can be. Every level's operator is rediscretised:
+the flux form -M of CompositePoisson on that (truncated or coarsened) hierarchy. In flux form
+M = V * Laplacian, so with R = P^T (which sums children) P^T M_fine P ~ M_coarse with no scaling.
+
+Prolongation C_{k-1} -> C_k: identity on the cells both share; a level-k cell takes the cell-centred
+trilinear interpolation of its parent and the parent's neighbours on its side (3/4, 1/4 per axis; proper
+nesting keeps those on level k-1; outside the domain the mirror rule of the pressure boundary). Below
+the base it is multigrid.prolongation_1d's tensor product.
+
+Serial (one rank) for now: the numbering of each level must be the contiguous per-rank blocks of PETSc
+for a parallel version (LeafNumbering already is; the base coarsening below C_0 is not yet).
+"""
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+
+from . import boxes as bx
+from .cf_interp import mirror
+from .composite_poisson import CompositePoisson
+from .hierarchy import AMRHierarchy
+from .leaves import LeafNumbering
+
+
+def truncated(h: AMRHierarchy, n_levels: int) -> AMRHierarchy:
+    return AMRHierarchy(h.x0, h.x1, h.periodic, h.levels[:n_levels], h.nesting_width, h.n_ranks)
+
+
+def prolongation(fine: LeafNumbering, coarse: LeafNumbering, dirichlet) -> sp.csr_matrix:
+    """(fine.n x coarse.n): coarse = fine hierarchy without its finest level k."""
+    k = fine.h.n_levels - 1
+    R, C, V = [], [], []
+    n_c = fine.h.levels[k - 1].cells
+    for ib in range(fine.boxes.shape[0]):
+        l = int(fine.box_level[ib])
+        idx = bx.cells_of(fine.boxes[ib])
+        rows = np.arange(fine.offsets[ib], fine.offsets[ib + 1])
+        if l < k:                                       # shared leaf: identity
+            R.append(rows); C.append(coarse.lookup(l, idx)); V.append(np.ones(rows.size))
+            continue
+        parent = np.floor_divide(idx, 2)
+        side = np.where(idx % 2 == 1, 1, -1)
+        for o in np.argwhere(np.ones((2, 2, 2))):
+            cells = parent + o * side
+            w = np.prod(np.where(o == 1, 0.25, 0.75))
+            cells, sign = mirror(cells, n_c, fine.h.periodic, dirichlet)
+            num = coarse.lookup(k - 1, cells)
+            if np.any(num < 0):
+                raise ValueError("prolongation stencil leaves level k-1: hierarchy not properly nested")
+            R.append(rows); C.append(num); V.append(w * sign)
+    r, c, v = (np.concatenate(x) for x in (R, C, V))
+    P = sp.csr_matrix((v, (r, c)), shape=(fine.n, coarse.n))
+    P.sum_duplicates()
+    return P
+
+
+def levels(h: AMRHierarchy, bounds, max_coarse_cells: int = 512):
+    """([operators -M finest first], [prolongations P_k: level k+1 <- level k, finest first])."""
+    from ..multigrid import coarsen_counts, prolongation_1d
+    if h.n_ranks != 1:
+        raise NotImplementedError("composite multigrid is serial for now")
+    mats, Ps = [], []
+    fine = LeafNumbering(h)
+    cp = CompositePoisson(fine, bounds)
+    mats.append(cp.matrix_csr())
+    dirichlet = cp.dirichlet
+    for n in range(h.n_levels - 1, 0, -1):               # composite levels
+        coarse = LeafNumbering(truncated(h, n))
+        Ps.append(prolongation(fine, coarse, dirichlet))
+        mats.append(CompositePoisson(coarse, bounds).matrix_csr())
+        fine = coarse
+    cells = tuple(int(c) for c in h.levels[0].cells)     # uniform coarsening of the base
+    while int(np.prod(cells)) > max_coarse_cells:
+        nxt = coarsen_counts(cells)
+        if nxt is None:
+            break
+        P1 = [sp.identity(cells[a], format="csr") if nxt[a] == cells[a]
+              else prolongation_1d(nxt[a], h.periodic[a], dirichlet[a]) for a in range(3)]
+        Ps.append(sp.kron(P1[0], sp.kron(P1[1], P1[2]), format="csr"))
+        hc = AMRHierarchy.from_boxes(h.x0, h.x1, nxt, [], h.periodic)
+        mats.append(CompositePoisson(LeafNumbering(hc), bounds).matrix_csr())
+        cells = nxt
+    return mats, Ps
+
+
+def configure_pcmg(PETSc, ksp, mats, Ps, comm=None):
+    """Put the levels into ksp's PC as PCMG (rediscretised operators, no Galerkin products)."""
+    from ..operators import petsc_matrix
+    comm = PETSc.COMM_WORLD if comm is None else comm
+    pm = [petsc_matrix(PETSc, comm, A, A.shape, A.shape) for A in mats]
+    ksp.setOperators(pm[0])
+    pc = ksp.getPC()
+    pc.setType("mg")
+    n = len(pm)
+    pc.setMGLevels(n)
+    for i, P in enumerate(Ps):                # level n-1 is the finest
+        pc.setMGInterpolation(n - 1 - i, petsc_matrix(PETSc, comm, P, (P.shape[0],) * 2, (P.shape[1],) * 2))
+    for i, A in enumerate(pm[1:], start=1):
+        level = n - 1 - i
+        (pc.getMGCoarseSolve() if level == 0 else pc.getMGSmoother(level)).setOperators(A)
+    return pm
