@@ -93,3 +93,17 @@ def test_uniform_stream_through_interfaces_is_divergence_free():
     div = sum(mac.divergence_flux_csr(d) @ np.full(mac.n_faces(d), (1.0, 2.0, -1.0)[d]) for d in range(3))
     assert np.abs(div / lv.volumes()).max() < 1e-10       # round-off of sums of O(1/h) terms, h = 1/64
     assert h.n_levels == 3
+
+
+def test_rank_rows_stack_to_the_full_operators():
+    """Each rank assembles only its own rows (cells, faces); stacked they are the serial matrices."""
+    h = cp_tests.random_hierarchy()                   # balanced over 2 ranks
+    lv, cp, mac = build(h, {"x_min": "outflow"})
+    for d in range(3):
+        ranges = [mac.face_range(d, r) for r in range(2)]
+        assert ranges[0][0] == 0 and ranges[0][1] == ranges[1][0] and ranges[1][1] == mac.n_faces(d)
+        G = sp.vstack([mac.gradient_csr(d, r) for r in range(2)])
+        D = sp.vstack([mac.divergence_flux_csr(d, r) for r in range(2)])
+        assert abs(G - mac.gradient_csr(d)).max() == 0.0 and abs(D - mac.divergence_flux_csr(d)).max() == 0.0
+    M = sp.vstack([cp.flux_form_csr(r) for r in range(2)])
+    assert abs(M - cp.flux_form_csr()).max() < 1e-15 * abs(M).max()

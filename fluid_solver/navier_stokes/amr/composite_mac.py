@@ -64,6 +64,11 @@ class CompositeMAC:
     def n_faces(self, d: int) -> int:
         return int(self.faces[d]["level"].size)
 
+    def face_range(self, d: int, rank: int) -> tuple:
+        """[lo, hi) of the faces of component d owned by `rank` (a contiguous block)."""
+        r = self.faces[d]["rank"]
+        return int(np.searchsorted(r, rank, "left")), int(np.searchsorted(r, rank, "right"))
+
     def _counts(self, l, d):
         n = self.h.levels[l].cells.copy()
         if not self.cp.periodic[d]:
@@ -130,12 +135,13 @@ class CompositeMAC:
         return np.prod(dx, axis=1) / dx[:, d]
 
     # -- operators ---------------------------------------------------------------------------------------
-    def gradient_csr(self, d: int) -> sp.csr_matrix:
-        """G_d: (face unknowns of d) x (leaf cells), [1/m]."""
+    def gradient_csr(self, d: int, rank: int | None = None) -> sp.csr_matrix:
+        """G_d: (face unknowns of d, or those `rank` owns) x (leaf cells), [1/m]."""
         lv, fc = self.leaves, self.faces[d]
-        R, C, V = [], [], []
+        lo_r, hi_r = (0, self.n_faces(d)) if rank is None else self.face_range(d, rank)
+        R, C, V = [np.zeros(0, dtype=np.int64)], [np.zeros(0, dtype=np.int64)], [np.zeros(0)]
         for l in range(self.h.n_levels):
-            rows = np.nonzero(fc["level"] == l)[0]
+            rows = lo_r + np.nonzero(fc["level"][lo_r:hi_r] == l)[0]
             if rows.size == 0:
                 continue
             f = fc["idx"][rows]
@@ -166,16 +172,17 @@ class CompositeMAC:
                 r, c, v = self.cp.fine_flux(l, fine[m], other[m], d, s)
                 R.append(rows[m][r]); C.append(c); V.append(s * v / hd)
         r, c, v = (np.concatenate(x) for x in (R, C, V))
-        G = sp.csr_matrix((v, (r, c)), shape=(self.n_faces(d), lv.n))
+        G = sp.csr_matrix((v, (r - lo_r, c)), shape=(hi_r - lo_r, lv.n))
         G.sum_duplicates()
         return G
 
-    def divergence_flux_csr(self, d: int) -> sp.csr_matrix:
-        """(leaf cells) x (face unknowns of d), [m^2]: outward sum of A_f u_f; a coarse face covered on the
-        other side is the sum of its 4 fine faces (its area times their mean)."""
+    def divergence_flux_csr(self, d: int, rank: int | None = None) -> sp.csr_matrix:
+        """(leaf cells, or those `rank` owns) x (face unknowns of d), [m^2]: outward sum of A_f u_f; a
+        coarse face covered on the other side is the sum of its 4 fine faces (its area times their mean)."""
         lv = self.leaves
-        R, C, V = [], [], []
-        for ib in range(lv.boxes.shape[0]):
+        start, stop = (0, lv.n) if rank is None else lv.rank_ranges[rank]
+        R, C, V = [np.zeros(0, dtype=np.int64)], [np.zeros(0, dtype=np.int64)], [np.zeros(0)]
+        for ib in (range(lv.boxes.shape[0]) if rank is None else lv.owned_boxes(rank)):
             l = int(lv.box_level[ib])
             dx = self.h.levels[l].dx
             area = np.prod(dx) / dx[d]
@@ -201,7 +208,7 @@ class CompositeMAC:
                             raise ValueError("fine faces of a covered coarse face are not unknowns")
                         R.append(me[miss]); C.append(nf); V.append(np.full(miss.size, s * area / 4.0))
         r, c, v = (np.concatenate(x) for x in (R, C, V))
-        D = sp.csr_matrix((v, (r, c)), shape=(lv.n, self.n_faces(d)))
+        D = sp.csr_matrix((v, (r - start, c)), shape=(int(stop - start), self.n_faces(d)))
         D.sum_duplicates()
         return D
 
