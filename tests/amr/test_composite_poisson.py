@@ -118,8 +118,16 @@ def test_conservation_and_null_space(spec):
             assert np.abs(np.ones(lv.n) @ M).max() < 1e-12 * scale
 
 
-def manufactured(n, spec, exact):
-    h = quasi_2d(n)
+def touching_boundary(n):
+    """Level 1 on x in [0, 0.5], y in [0, 0.625] (touching x_min and y_min), level 2 on x in [0, 0.25],
+    y in [0.125, 0.375] (touching x_min): the tangential quadratics meet the mirror rule."""
+    b1 = np.array([[0, 0, 0], [n - 1, 5 * n // 4 - 1, 1]])
+    b2 = np.array([[0, n // 2, 0], [n - 1, 3 * n // 2 - 1, 3]])
+    return AMRHierarchy.from_boxes([0, 0, 0], [1, 1, 1.0 / n], [n, n, 1], [b1, b2], periodic=(False, False, True))
+
+
+def manufactured(n, spec, exact, geometry=quasi_2d):
+    h = geometry(n)
     lv, cp = op(h, spec)
     M, V, x = cp.flux_form_csr(), lv.volumes(), lv.centres()
     pe = exact(x)
@@ -134,15 +142,17 @@ def manufactured(n, spec, exact):
     return err.max(), np.sum(V * err) / V.sum(), lv.n
 
 
+@pytest.mark.parametrize("geometry", [quasi_2d, touching_boundary])
 @pytest.mark.parametrize("spec,exact", [
     (QUASI_2D, lambda x: np.cos(np.pi * x[:, 0]) * np.cos(2 * np.pi * x[:, 1])),
     (dict(QUASI_2D, x_min="outflow", x_max="outflow"), lambda x: np.sin(np.pi * x[:, 0]) * np.cos(2 * np.pi * x[:, 1])),
 ])
-def test_manufactured_solution_second_order(spec, exact):
-    """lap p = -5 pi^2 p on two static refined levels (asymmetric boxes), base 16, 32, 64. Measured
-    max-norm orders 1.97/1.99 (Neumann), 2.00/2.00 (outflow in x): the O(h) truncation error confined to
-    the interface cells does not lower the order. Tolerance 1.85 leaves room for the pre-asymptotic 16."""
-    errs = [manufactured(n, spec, exact) for n in (16, 32, 64)]
+def test_manufactured_solution_second_order(spec, exact, geometry):
+    """lap p = -5 pi^2 p on two static refined levels, base 16, 32, 64. Measured max-norm orders:
+    interior boxes 1.97/1.99 (Neumann), 2.00/2.00 (outflow in x); boxes touching the domain 2.00/2.00
+    both. The O(h) truncation error confined to the interface cells does not lower the order.
+    Tolerance 1.85 leaves room for the pre-asymptotic 16."""
+    errs = [manufactured(n, spec, exact, geometry) for n in (16, 32, 64)]
     emax = np.array([e[0] for e in errs])
     e1 = np.array([e[1] for e in errs])
     orders = np.log2(emax[:-1] / emax[1:])
