@@ -1,9 +1,11 @@
 # First real FSI: a stubby cantilever pipe in a viscous liquid at rest, timoshenko + navier_stokes,
 # strongly coupled (Aitken) through the MPMD run.
-# Pipe D = 0.1 m, wall 5 mm, silicone-rubber-like (E = 1.4 MPa, rho 1100), filled with liquid (1000 kg/m3):
-# m = 1.641 + 6.362 = 8.003 kg/m. L = 0.48 m along Z, clamped at Z = 0 (1e9 springs).
-# Liquid rho_f = 1000, mu = 0.39 Pa s (nu = 3.9e-4 m^2/s): at f ~ 0.77 Hz the Stokes number
-# beta = D^2 f / nu ~ 20, so the Stokes layer (0.126 D) is resolved on the IB's terms.
+# Pipe D = 0.1 m, wall 5 mm, silicone-rubber-like (E = 1.4 MPa, rho 1100), filled with a dense liquid
+# (1500 kg/m3): m = 1.641 + 9.543 = 11.184 kg/m, 1.42 x the displaced liquid rho_f pi D^2/4 = 7.854 kg/m.
+# (Filled with 1000 kg/m3, the ratio 1.02 is below the ~1.2 limit of the IB's rigid-body internal-fluid
+# correction (Uhlmann 2005): that run went unstable after 3 s at D/h = 7.5, docs/fsi.md.) L = 0.48 m along Z, clamped at Z = 0 (1e9 springs).
+# Liquid rho_f = 1000, mu = 0.39 Pa s (nu = 3.9e-4 m^2/s): at f ~ 0.87 Hz the Stokes number
+# beta = D^2 f / nu ~ 22, so the Stokes layer (0.126 D) is resolved on the IB's terms.
 # The box spans the pipe from Z = 0 to Z = L with slip (symmetry) planes at both ends: the flow around the
 # pipe is then that of an infinitely long cylinder (quasi-2D, no tip vortex), so the added mass per
 # length is uniform: f_water = f_vac sqrt(m / (m + m_a)) with m_a = C_a(beta) rho pi D^2/4 from the Stokes
@@ -40,7 +42,7 @@ structure:
   solver: timoshenko
   ranks: 1
   material: {youngs_modulus: 1.4e6, poisson_ratio: 0.45, density: 1100.0}
-  section: {outer_diameter: 0.1, inner_diameter: 0.09, contents_density: 1000.0}
+  section: {outer_diameter: 0.1, inner_diameter: 0.09, contents_density: 1500.0}
   geometry:
     points: [[0.0, 0.0, 0.0], [0.0, 0.0, 0.48]]
     element_length: 0.04

@@ -30,28 +30,29 @@ def fsi_run(case, out, *sets):
 def test_two_fluid_ranks_give_the_one_rank_force(tmp_path):
     # slabs along x cut through the cylinder: interpolation partial sums are all-reduced, each rank
     # spreads onto the faces it owns. Equal to the solvers' tolerance (rtol 1e-10 on the velocity and
-    # pressure solves; measured difference ~1e-9 of the force amplitude)
+    # pressure solves); measured 5.5e-16 of the force amplitude (the Krylov iterates happen to agree too)
     sets = cylinder_overrides(8, 25, box_diameters=4.0, periods=0.4)
     one = fsi_run("oscillating_cylinder.yaml", tmp_path / "one", *sets)
     two = fsi_run("oscillating_cylinder.yaml", tmp_path / "two", *sets, "fluid.ranks=2")
     F1, F2 = one["interface/force_total"], two["interface/force_total"]
     assert F1.shape == (10, 3) and np.abs(F1[:, 0]).max() > 0
-    np.testing.assert_allclose(F2, F1, rtol=0, atol=1e-7 * np.abs(F1).max())
+    np.testing.assert_allclose(F2, F1, rtol=0, atol=1e-10 * np.abs(F1).max())
 
 
 def test_first_fsi_cantilever_in_still_liquid(tmp_path):
     # timoshenko + navier_stokes, Aitken, coarse grid D/h = 5 (32 x 32 x 24 cells), 2 s (1.6 periods).
     # Reference f_vac sqrt(m / (m + m_a)) with C_a(beta ~ 20) from Stokes, plus 2.5-5 % confinement of the
     # 6.4 D box. The direct-forcing IB overestimates C_a by O(h) (oscillating cylinder: +17 % at D/h = 8,
-    # +7 % at 16), so at D/h = 5 the frequency comes out low: measured -13.8 % (docs/fsi.md; -x % at
-    # D/h = 7.5 and 10). Asserted: error between -20 % and -5 %, damping ratio within 30 % of Stokes
-    # (measured -10 %), every step converged in <= 12 Aitken iterations (measured mean 8.2, max 9).
+    # +7 % at 16), so at D/h = 5 the frequency comes out low: measured -12.3 % on this 2 s record
+    # (-11.7 % over 4 s, -7.0 % at D/h = 7.5: docs/fsi.md). Asserted: error between -20 % and -5 %,
+    # damping ratio within 30 % of Stokes (measured -8 %), every step converged in <= 12 Aitken
+    # iterations (measured mean 8.2, max 10).
     sys.path.insert(0, str(ROOT / "benchmarks"))
     from verify_cantilever_still_water import analyse
 
     out = tmp_path / "cantilever"
     fsi_run("cantilever_still_water.yaml", out, "fluid.base_cells=[32, 32, 24]", "time.end=2.0")
-    r = analyse(out, f_vac=1.24354)     # `fsi modes` of the case (timoshenko, 12 elements): 1.2435 Hz
+    r = analyse(out, f_vac=1.05250)     # `fsi modes` of the case (timoshenko, 12 elements): 1.0525 Hz
     assert -0.20 < r["frequency_error"] < -0.05, r
     assert abs(r["zeta_measured"] / r["zeta_reference"] - 1.0) < 0.3, r
     assert r["iterations_max"] <= 12 and r["steps"] == 62, r
