@@ -68,3 +68,75 @@ def test_composite_multigrid_iterations_do_not_grow(ksp_type, limit):
         assert reason > 0
         its.append(it)
     assert max(its) <= limit and its[-1] - its[0] <= 1, its
+
+
+def pipe_hierarchy(base=(32, 16, 8)):
+    """A cylinder along x (diameter 0.2 m) in a 4 x 2 x 1 m box, 2 levels, as the bench."""
+    from fluid_solver.navier_stokes.amr.hierarchy import build_hierarchy
+    from fluid_solver.navier_stokes.amr.tagging import surface_tags
+    base = np.array(base)
+    lower, upper = np.zeros(3), np.array([4.0, 2.0, 1.0])
+    hf = 4.0 / base[0] / 4
+    X, T = np.meshgrid(np.arange(0.5, 3.5, hf), np.arange(0, 2 * np.pi, hf / 0.1), indexing="ij")
+    pts = np.stack([X.ravel(), 1.0 + 0.1 * np.cos(T.ravel()), 0.5 + 0.1 * np.sin(T.ravel())], axis=1)
+    tags = surface_tags(pts, lower, (upper - lower) / base, base, 2, 1.5, 2)
+    return build_hierarchy(lower, upper, base, tags, 0.7, (False, False, True))
+
+
+def test_coarsen_all_is_nested_and_general_prolongation_is_linear_exact():
+    from fluid_solver.navier_stokes.amr.composite_mg import coarsen_all, prolongation_general
+    h = pipe_hierarchy()
+    hc = coarsen_all(h)
+    hc.check()
+    assert hc.n_levels == 3 and np.array_equal(hc.levels[0].cells, h.levels[0].cells // 2)
+    fine, coarse = LeafNumbering(h), LeafNumbering(hc)
+    assert coarse.n < fine.n / 6                       # each MG level is much smaller
+    P = prolongation_general(fine, coarse, ((False, False),) * 3)
+    assert np.allclose(P @ np.ones(coarse.n), 1.0)
+    f = lambda x: 1.0 + 2.0 * x[:, 0] - 3.0 * x[:, 1] + 0.5 * x[:, 2]
+    x = fine.centres()
+    # trilinear everywhere, so exact for linear fields away from the domain faces (mirror images)
+    err = np.abs(P @ f(coarse.centres()) - f(x))
+    inner = np.all((x > 0.25) & (x < np.array([3.75, 1.75, 0.75])), axis=1)
+    assert err[inner].max() < 1e-12
+
+
+@pytest.mark.parametrize("mode", ["all", "finest"])
+def test_composite_multigrid_on_a_pipe(mode):
+    """3D pipe-like hierarchy (34448 leaves). Measured (rtol 1e-8): GMRES 8 ('all': MG level sizes
+    34448, 4992, 680, 288, 64) and 7 ('finest': 34448, 11152, 4096, 512). Limit: measured + 2."""
+    from fluid_solver.navier_stokes.amr.composite_mg import levels
+    h = pipe_hierarchy()
+    bounds = Boundaries({"x_min": "outflow", "x_max": "outflow", "z_min": "periodic", "z_max": "periodic"})
+    mats, _ = levels(h, bounds, mode=mode)
+    sizes = [m.shape[0] for m in mats]
+    assert sum(sizes) < (1.3 if mode == "all" else 1.8) * sizes[0]
+    from fluid_solver.navier_stokes.linear_solvers import init_petsc
+    PETSc = init_petsc()
+    opts = {"ksp_type": "gmres", "ksp_rtol": "1e-8", "ksp_norm_type": "unpreconditioned",
+            "mg_levels_ksp_type": "chebyshev", "mg_levels_pc_type": "jacobi", "mg_coarse_pc_type": "lu"}
+    reason, it, _ = krylov_pipe(PETSc, h, bounds, opts, mode)
+    assert reason > 0 and it <= 10, it
+
+
+def krylov_pipe(PETSc, h, bounds, options, mode):
+    mats, Ps = levels(h, bounds, mode=mode)
+    lv = LeafNumbering(h)
+    ksp = PETSc.KSP().create(comm=PETSc.COMM_WORLD)
+    pm = configure_pcmg(PETSc, ksp, mats, Ps)
+    prefix = f"amrpipe{id(ksp)}_"
+    ksp.setOptionsPrefix(prefix)
+    opts = PETSc.Options()
+    for k, v in options.items():
+        opts.setValue(prefix + k, v)
+    ksp.setFromOptions()
+    x = lv.centres()
+    b = pm[0].createVecLeft()
+    b.setArray(lv.volumes() * np.sin(np.pi * x[:, 0] / 4) * np.cos(np.pi * x[:, 1]))
+    sol = b.duplicate()
+    ksp.solve(b, sol)
+    out = ksp.getConvergedReason(), ksp.getIterationNumber(), [m.shape[0] for m in mats]
+    for k in options:
+        opts.delValue(prefix + k)
+    ksp.destroy()
+    return out

@@ -1,12 +1,15 @@
 """Geometric multigrid for the composite Poisson operator (FAC-like levels as one PETSc PCMG).
 
-Levels, finest first: C_L = all leaves of the hierarchy; C_{k-1} = the hierarchy without its levels
-above k-1 (the finest level's cells are replaced by their parents); ... C_0 = the base grid; then the
-base grid halved (multigrid.coarsen_counts) while it can be. Every level's operator is rediscretised:
+Levels, finest first (mode 'all', the default): the whole hierarchy coarsened by 2 (base halved, every
+level's boxes coarsened in place, `coarsen_all`) while the base can be halved on every axis, so each MG
+level is about 8x smaller; then (and in mode 'finest' from the start) C_{k-1} = the hierarchy without
+its levels above k-1 (the finest level's cells replaced by their parents) down to the base grid; then
+the base grid halved (multigrid.coarsen_counts) while it can be. Every level's operator is rediscretised:
 the flux form -M of CompositePoisson on that (truncated or coarsened) hierarchy. In flux form
 M = V * Laplacian, so with R = P^T (which sums children) P^T M_fine P ~ M_coarse with no scaling.
 
-Prolongation C_{k-1} -> C_k: identity on the cells both share; a level-k cell takes the cell-centred
+Prolongation after `coarsen_all`: trilinear interpolation on the coarse composite grid
+(`prolongation_general`). Prolongation C_{k-1} -> C_k: identity on the cells both share; a level-k cell takes the cell-centred
 trilinear interpolation of its parent and the parent's neighbours on its side (3/4, 1/4 per axis; proper
 nesting keeps those on level k-1; outside the domain the mirror rule of the pressure boundary). Below
 the base it is multigrid.prolongation_1d's tensor product.
@@ -58,8 +61,78 @@ def prolongation(fine: LeafNumbering, coarse: LeafNumbering, dirichlet) -> sp.cs
     return P
 
 
-def levels(h: AMRHierarchy, bounds, max_coarse_cells: int = 512):
-    """([operators -M finest first], [prolongations P_k: level k+1 <- level k, finest first])."""
+def coarsen_all(h: AMRHierarchy) -> AMRHierarchy | None:
+    """The whole hierarchy coarsened by 2 (base halved, every level's boxes coarsened in place), or None
+    when the base cannot be halved on every axis. Coarsened boxes are grown to even lo / odd hi (unions
+    of refined coarse cells), made disjoint and clipped to the nesting region; a level that vanishes
+    ends the hierarchy."""
+    base = h.levels[0].cells
+    if np.any(base % 2) or np.any(base < 4):
+        return None
+    lower, upper = h.x0, h.x1
+    new = AMRHierarchy.from_boxes(lower, upper, base // 2, [], h.periodic)
+    out = [new.levels[0]]
+    for lev in h.levels[1:]:
+        b = bx.coarsen(lev.boxes)
+        b[:, 0] -= b[:, 0] % 2
+        b[:, 1] += 1 - b[:, 1] % 2
+        disjoint = np.zeros((0, 2, 3), dtype=np.int64)
+        for box in b:                                   # loop over boxes
+            disjoint = np.concatenate([disjoint, bx.difference(box[None], disjoint)])
+        coarse = out[-1]
+        b = bx.enforce_nesting(disjoint, coarse.boxes, coarse.domain, h.nesting_width)
+        if b.shape[0] == 0:
+            break
+        dom = bx.refine(coarse.domain)[0]
+        out.append(type(coarse)(len(out), coarse.dx / 2.0, dom, b))
+    new.levels = out
+    new.check()
+    return new
+
+
+def prolongation_general(fine: LeafNumbering, coarse: LeafNumbering, dirichlet) -> sp.csr_matrix:
+    """(fine.n x coarse.n) trilinear interpolation from any coarser composite grid of the same domain:
+    each fine leaf takes the 8 cells around its centre on the finest coarse level that holds all 8
+    (covered coarse cells via value_stencil, i.e. the mean of their children; mirror images outside the
+    domain)."""
+    R, C, V = [], [], []
+    x_all = fine.centres()
+    pending = np.arange(fine.n)
+    corners = np.argwhere(np.ones((2, 2, 2)))
+    for j in range(coarse.h.n_levels - 1, -1, -1):
+        if pending.size == 0:
+            break
+        lev = coarse.h.levels[j]
+        x = x_all[pending]
+        s = (x - coarse.h.x0) / lev.dx - 0.5
+        lo = np.floor(s).astype(np.int64)
+        t = s - lo
+        # use level j where all 8 surrounding cells lie on it; otherwise a coarser level (at level 0 they
+        # always do), so the interpolation stays trilinear (exact for linear fields) everywhere
+        stencil = [mirror(lo + o, lev.cells, coarse.h.periodic, dirichlet) for o in corners]
+        here = np.ones(pending.size, dtype=bool)
+        for cells, _ in stencil:
+            here &= coarse.in_level(j, cells)
+        if not here.any():
+            continue
+        rows = pending[here]
+        for o, (cells, sign) in zip(corners, stencil):
+            w = np.prod(np.where(o == 1, t[here], 1 - t[here]), axis=1)
+            r, c, v = coarse.value_stencil(j, cells[here])
+            R.append(rows[r]); C.append(c); V.append(w[r] * sign[here][r] * v)
+        pending = pending[~here]
+    if pending.size:
+        raise ValueError("fine cells outside the coarse composite grid")
+    r, c, v = (np.concatenate(x) for x in (R, C, V))
+    P = sp.csr_matrix((v, (r, c)), shape=(fine.n, coarse.n))
+    P.sum_duplicates()
+    return P
+
+
+def levels(h: AMRHierarchy, bounds, max_coarse_cells: int = 512, mode: str = "all"):
+    """([operators -M finest first], [prolongations P_k: level k+1 <- level k, finest first]).
+    mode 'all': coarsen the whole hierarchy while the base can be halved (each MG level ~8x smaller),
+    then remove the finest level per MG level; 'finest': only remove the finest level per MG level."""
     from ..multigrid import coarsen_counts, prolongation_1d
     if h.n_ranks != 1:
         raise NotImplementedError("composite multigrid is serial for now")
@@ -68,6 +141,14 @@ def levels(h: AMRHierarchy, bounds, max_coarse_cells: int = 512):
     cp = CompositePoisson(fine, bounds)
     mats.append(cp.matrix_csr())
     dirichlet = cp.dirichlet
+    while mode == "all" and h.n_levels > 1 and fine.n > max_coarse_cells:
+        hc = coarsen_all(h)
+        if hc is None:
+            break
+        coarse = LeafNumbering(hc)
+        Ps.append(prolongation_general(fine, coarse, dirichlet))
+        mats.append(CompositePoisson(coarse, bounds).matrix_csr())
+        h, fine = hc, coarse
     for n in range(h.n_levels - 1, 0, -1):               # composite levels
         coarse = LeafNumbering(truncated(h, n))
         Ps.append(prolongation(fine, coarse, dirichlet))
