@@ -143,15 +143,18 @@ def main(argv=None):
     from .composite_mg import configure_pcmg, levels
     t0 = time.perf_counter()
     mats, Ps = levels(h, cp_bounds)
+    print(f"composite MG: {len(mats)} levels of {[m.shape[0] for m in mats]} cells, built in "
+          f"{time.perf_counter() - t0:.2f} s")
     for name, opts in MG_SOLVERS.items():
         ksp = PETSc.KSP().create()
+        t0 = time.perf_counter()
         pm = configure_pcmg(PETSc, ksp, mats, Ps)
         ksp, setup = _ksp(PETSc, pm[0], opts, name.replace("+", "_").replace(" ", "_") + "_", ksp)
+        setup += time.perf_counter() - t0
         ts, its, reason = _timed_solve(ksp, b)
         us = ts / lv.n * 1e6
-        print(f"{name} ({len(mats)} levels): {its} its (reason {reason}), levels + setup "
-              f"{time.perf_counter() - t0 - 3 * ts:.2f} s, solve {us:.2f} us/unknown = {us / ref:.1f} x reference")
-
+        print(f"{name}: {its} its (reason {reason}), setup {setup:.2f} s, solve {us:.2f} us/unknown = "
+              f"{us / ref:.1f} x reference")
 
 if __name__ == "__main__":
     main()
