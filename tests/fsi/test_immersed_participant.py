@@ -113,3 +113,17 @@ def test_oscillating_cylinder_added_mass_converges_towards_stokes():
         # damping: measured -10.7 % (D/h = 8) and +1.1 % (16); the Stokes layer is 1 and 2 cells thick
         assert abs(damping / damping_exact - 1.0) < 0.15
     assert errors[1] < 0.085 and errors[0] / errors[1] > 1.8, errors
+
+
+def test_oscillating_cylinder_with_half_cell_retraction_matches_stokes():
+    # The retraction sweep (docs/fsi.md) puts the no-slip IB's effective surface ~0.5 h outside the points
+    # at both D/h = 8 and 16 (zero-error retraction 0.51 h and 0.48 h), not Breugem's 0.3 h. With 0.5 h,
+    # D/h = 16, beta = 20: measured C_a -0.9 %, damping -1.5 %. Tolerances: C_a within 4 % (confinement
+    # of the 8D box +1.1..2.1 %, plus the O(h) remainder), damping within 5 %.
+    ca_exact, damping_exact = stokes_coefficients(0.02, 0.05, 1.0e-6)
+    case, structure = cylinder(16, 100, extra=["fluid.immersed_boundary.retraction=0.5"])
+    fluid = ImmersedNavierStokesParticipant(case["fluid"])
+    t, F = run_prescribed(fluid, structure, 200, case["time"]["dt"])
+    ca, damping = fit_force(t, F[:, 0], 2.0e-4, 0.05, 1000.0, 0.02, case["structure"]["geometry"]["points"][1][2])
+    assert abs(ca / ca_exact - 1.0) < 0.04, ca
+    assert abs(damping / damping_exact - 1.0) < 0.05, damping
