@@ -94,7 +94,13 @@ def difference(boxes, cutters) -> np.ndarray:
     """
     pieces = as_boxes(boxes)
     pieces = pieces[nonempty(pieces)]
-    for c in as_boxes(cutters):
+    cutters = as_boxes(cutters)
+    if pieces.shape[0] and cutters.shape[0]:
+        # only cutters that meet some piece can split it: filter them in one vectorised test, so the
+        # loop below runs over the few relevant cutters, not over a whole level's boxes
+        _, _, ic = intersect_all(pieces, cutters)
+        cutters = cutters[np.unique(ic)]
+    for c in cutters:
         if pieces.shape[0] == 0:
             break
         lo, hi = pieces[:, 0].copy(), pieces[:, 1].copy()

@@ -17,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from .boxes import volume
+from .tagging import _unique_rows
 
 
 def bounding_box(tags: np.ndarray) -> np.ndarray:
@@ -85,7 +86,7 @@ def berger_rigoutsos(tags, efficiency: float = 0.7, min_size: int = 2, max_size:
     tags = np.asarray(tags, dtype=np.int64).reshape(-1, 3)
     if tags.shape[0] == 0:
         return np.zeros((0, 2, 3), dtype=np.int64)
-    tags = np.unique(tags, axis=0)
+    tags = _unique_rows(tags)
     out = []
     stack = [tags]
     while stack:                                      # loop over boxes (explicit stack, no recursion limit)

@@ -16,7 +16,15 @@ from scipy.spatial import cKDTree
 
 
 def _unique_rows(idx: np.ndarray) -> np.ndarray:
-    return np.unique(idx, axis=0) if idx.shape[0] else idx.reshape(0, 3)
+    """Unique index triples in C order (lexicographic). Raveled to one int64 key first: np.unique on
+    rows (axis=0) sorts structured views and is ~10x slower."""
+    if idx.shape[0] == 0:
+        return idx.reshape(0, 3)
+    if idx.min() < 0 or idx.max() >= 2 ** 20:
+        return np.unique(idx, axis=0)
+    m = int(idx.max()) + 1
+    keys = np.unique((idx[:, 0] * m + idx[:, 1]) * m + idx[:, 2])
+    return np.stack([keys // (m * m), (keys // m) % m, keys % m], axis=1)
 
 
 def surface_radius(finest_dx, half_support: float, buffer_cells: int) -> float:
