@@ -60,6 +60,8 @@ def main():
     ap.add_argument("--end", type=float, default=8.0)
     ap.add_argument("--dt-cfl", type=float, default=0.24, help="dt = this x h / 1.5 m/s")
     ap.add_argument("--keep", default=None, help="folder to keep the results in")
+    ap.add_argument("--set", action="append", default=[], help="more case overrides, e.g. "
+                    "fluid.immersed_boundary.retraction=0.5")
     args = ap.parse_args()
     env = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
     with tempfile.TemporaryDirectory() as tmp:
@@ -67,7 +69,7 @@ def main():
         for ny in args.ny:
             out = base / f"ny{ny}"
             cmd = [sys.executable, "-m", "coupler.cli", "run", str(CASE), "--output", str(out)]
-            for s in overrides(ny, args.end, args.dt_cfl):
+            for s in overrides(ny, args.end, args.dt_cfl) + args.set:
                 cmd += ["--set", s]
             subprocess.run(cmd, check=True, env=env, cwd=ROOT, capture_output=True)
             wall = json.loads((out / "summary.json").read_text())["wall_time_s"]
