@@ -208,3 +208,18 @@ def test_krylov_amg_iterations_close_to_uniform(ksp, pc, limit):
                                                         periodic=(False, False, True)), QUASI_2D, opts)[1]
     assert its[-1] <= limit and its[1] - its[0] <= 2
     assert its[-1] <= uniform + 6
+
+
+def test_leaf_lookups_and_level_membership():
+    """in_level by key lookups equals the box test; lookup finds every leaf and nothing outside."""
+    for h in (nested_3d(), random_hierarchy()):
+        lv = LeafNumbering(h)
+        rng = np.random.default_rng(4)
+        for l, lev in enumerate(h.levels):
+            idx = rng.integers(-2, lev.cells + 2, size=(4000, 3))
+            inside = np.all((idx >= 0) & (idx < lev.cells), axis=1)
+            assert np.array_equal(lv.in_level(l, idx), bx.contains_points(lev.boxes, idx) & inside)
+            num = lv.lookup(l, idx)
+            assert np.all(num[~inside] == -1)
+        seen = np.concatenate([lv.lookup(l, bx.cells_of(b)) for b, l in zip(lv.boxes, lv.box_level)])
+        assert np.array_equal(seen, np.arange(lv.n))

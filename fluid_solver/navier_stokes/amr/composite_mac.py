@@ -35,16 +35,18 @@ class CompositeMAC:
         self.faces = []        # per d: dict(level (k,), idx (k, 3), rank (k,))
         self._keys = []        # per d, per level: sorted face keys and numbers
         for d in range(3):
-            lev_l, idx_l, rank_l = [], [], []
-            for ib in range(lv.boxes.shape[0]):
-                l = int(lv.box_level[ib])
-                b = lv.boxes[ib].copy()
-                b[1, d] += 1                                   # faces lo..hi+1 along d
-                f = self._normalise(l, d, bx.cells_of(b))
-                f = f[self._is_unknown(l, d, f)]
-                lev_l.append(np.full(f.shape[0], l)); idx_l.append(f)
-                rank_l.append(np.full(f.shape[0], lv.box_rank[ib]))
-            lev, idx, rank = np.concatenate(lev_l), np.concatenate(idx_l), np.concatenate(rank_l)
+            grown = lv.boxes.copy()
+            grown[:, 1, d] += 1                                # faces lo..hi+1 along d
+            sizes = bx.volume(grown)
+            idx = np.concatenate([bx.cells_of(b) for b in grown])
+            lev = np.repeat(lv.box_level, sizes)
+            rank = np.repeat(lv.box_rank, sizes)
+            keep = np.zeros(idx.shape[0], dtype=bool)
+            for l in range(self.h.n_levels):                 # one vectorised test per level
+                m = np.nonzero(lev == l)[0]
+                idx[m] = self._normalise(l, d, idx[m])
+                keep[m] = self._is_unknown(l, d, idx[m])
+            lev, idx, rank = lev[keep], idx[keep], rank[keep]
             key = self._ravel(lev, d, idx)
             # first occurrence wins (box order = leaf numbering order), then order by rank, level, key
             _, first = np.unique(np.stack([lev, key], axis=1), axis=0, return_index=True)
@@ -182,12 +184,12 @@ class CompositeMAC:
         lv = self.leaves
         start, stop = (0, lv.n) if rank is None else lv.rank_ranges[rank]
         R, C, V = [np.zeros(0, dtype=np.int64)], [np.zeros(0, dtype=np.int64)], [np.zeros(0)]
-        for ib in (range(lv.boxes.shape[0]) if rank is None else lv.owned_boxes(rank)):
-            l = int(lv.box_level[ib])
+        for l in range(self.h.n_levels):               # one vectorised pass per level
+            idx, me = lv.leaf_cells(l, rank)
+            if me.size == 0:
+                continue
             dx = self.h.levels[l].dx
             area = np.prod(dx) / dx[d]
-            idx = bx.cells_of(lv.boxes[ib])
-            me = np.arange(lv.offsets[ib], lv.offsets[ib + 1])
             for s, shift in ((-1.0, 0), (1.0, 1)):
                 f = idx.copy()
                 f[:, d] += shift

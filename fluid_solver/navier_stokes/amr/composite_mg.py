@@ -38,10 +38,10 @@ def prolongation(fine: LeafNumbering, coarse: LeafNumbering, dirichlet) -> sp.cs
     k = fine.h.n_levels - 1
     R, C, V = [], [], []
     n_c = fine.h.levels[k - 1].cells
-    for ib in range(fine.boxes.shape[0]):
-        l = int(fine.box_level[ib])
-        idx = bx.cells_of(fine.boxes[ib])
-        rows = np.arange(fine.offsets[ib], fine.offsets[ib + 1])
+    for l in range(fine.h.n_levels):                   # one vectorised pass per level
+        idx, rows = fine.leaf_cells(l)
+        if rows.size == 0:
+            continue
         if l < k:                                       # shared leaf: identity
             R.append(rows); C.append(coarse.lookup(l, idx)); V.append(np.ones(rows.size))
             continue

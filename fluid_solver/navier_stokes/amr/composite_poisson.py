@@ -26,7 +26,6 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from . import boxes as bx
 from .cf_interp import NORMAL_WEIGHTS, coarse_tangential_stencil, mirror
 from .leaves import LeafNumbering
 
@@ -42,13 +41,12 @@ class CompositePoisson:
         self.has_null_space = not any(any(s) for s in self.dirichlet)
 
     # -- assembly ---------------------------------------------------------------------------------------
-    def _box_entries(self, ib: int):
+    def _entries(self, l: int, idx, me):
+        """COO entries of the rows `me` (numbers of the level-l leaf cells idx (m, 3)); all leaf boxes of
+        a level and rank go through in one call, so small boxes cost no per-box overhead."""
         lv = self.leaves
-        l = int(lv.box_level[ib])
         lev = self.h.levels[l]
         n, dx = lev.cells, lev.dx
-        idx = bx.cells_of(lv.boxes[ib])
-        me = np.arange(lv.offsets[ib], lv.offsets[ib + 1])
         R, C, V = [], [], []
         for d in range(3):
             area, hd = np.prod(dx) / dx[d], dx[d]
@@ -125,8 +123,11 @@ class CompositePoisson:
     def flux_form_csr(self, rank: int | None = None) -> sp.csr_matrix:
         """M (rows of `rank`'s leaf boxes, or all rows), global columns, [m]: (M p)_c = V_c (lap p)_c."""
         lv = self.leaves
-        sel = range(lv.boxes.shape[0]) if rank is None else lv.owned_boxes(rank)
-        parts = [self._box_entries(i) for i in sel]
+        parts = []
+        for l in range(self.h.n_levels):
+            idx, me = lv.leaf_cells(l, rank)
+            if me.size:
+                parts.append(self._entries(l, idx, me))
         if parts:
             r, c, v = (np.concatenate(x) for x in zip(*parts))
         else:

@@ -74,19 +74,38 @@ class LeafNumbering:
     def owned_boxes(self, rank: int) -> np.ndarray:
         return np.nonzero(self.box_rank == rank)[0]
 
+    def leaf_cells(self, level: int, rank: int | None = None):
+        """(idx (m, 3), numbers (m,)) of the level's leaf cells (of one rank's boxes, or all), so that
+        operators vectorise over a whole level instead of looping over (possibly thousands of) boxes."""
+        sel = np.nonzero((self.box_level == level) & ((self.box_rank == rank) if rank is not None else True))[0]
+        if sel.size == 0:
+            return np.zeros((0, 3), dtype=np.int64), np.zeros(0, dtype=np.int64)
+        idx = np.concatenate([bx.cells_of(self.boxes[i]) for i in sel])
+        num = np.concatenate([np.arange(self.offsets[i], self.offsets[i + 1]) for i in sel])
+        return idx, num
+
     # -- lookups -----------------------------------------------------------------------------------------
     def lookup(self, level: int, idx) -> np.ndarray:
         """Global numbers of leaf cells idx (m, 3) of a level, -1 where the cell is not a leaf there."""
         keys, nums = self._keys[level], self._nums[level]
+        idx = np.asarray(idx, dtype=np.int64).reshape(-1, 3)
+        if keys.size == 0:
+            return np.full(idx.shape[0], -1, dtype=np.int64)
+        valid = np.all((idx >= 0) & (idx < self.h.levels[level].cells), axis=1)   # no aliasing via ravel
         q = self.ravel(level, idx)
-        pos = np.searchsorted(keys, q)
-        pos_c = np.minimum(pos, max(keys.size - 1, 0))
-        found = (keys.size > 0) & (keys[pos_c] == q) if keys.size else np.zeros(q.size, dtype=bool)
-        return np.where(found, nums[pos_c] if keys.size else -1, -1)
+        pos = np.minimum(np.searchsorted(keys, q), keys.size - 1)
+        return np.where(valid & (keys[pos] == q), nums[pos], -1)
 
     def in_level(self, level: int, idx) -> np.ndarray:
-        """(m,) bool: cells inside the boxes of a level (leaf or covered)."""
-        return bx.contains_points(self.h.levels[level].boxes, idx)
+        """(m,) bool: cells inside the boxes of a level (leaf or covered). A level is a union of refined
+        cells of the one below, so a covered cell is one whose first child is on the next level; by
+        key lookups this is O(m log n) instead of a loop over the level's boxes."""
+        idx = np.asarray(idx, dtype=np.int64).reshape(-1, 3)
+        out = self.lookup(level, idx) >= 0
+        if level + 1 < self.h.n_levels and not out.all():
+            rest = np.nonzero(~out)[0]
+            out[rest] = self.in_level(level + 1, 2 * idx[rest])
+        return out
 
     def value_stencil(self, level: int, idx):
         """Cell values as combinations of unknowns: (query row (k,), unknown (k,), weight (k,)) such that

@@ -24,7 +24,6 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from . import boxes as bx
 from .composite_mac import CompositeMAC
 from .leaves import LeafNumbering
 
@@ -62,10 +61,8 @@ _W = _interior_face_weights()
 def cell_transfer(old: LeafNumbering, new: LeafNumbering) -> sp.csr_matrix:
     """(new.n x old.n) matrix: p_new = T p_old."""
     R, C, V = [], [], []
-    for ib in range(new.boxes.shape[0]):
-        l = int(new.box_level[ib])
-        idx = bx.cells_of(new.boxes[ib])
-        rows = np.arange(new.offsets[ib], new.offsets[ib + 1])
+    for l in range(new.h.n_levels):                    # one vectorised pass per level
+        idx, rows = new.leaf_cells(l)
         # the finest old level holding the cell (or an ancestor of it); value_stencil averages the old
         # children where the old hierarchy was finer
         done = np.zeros(idx.shape[0], dtype=bool)
