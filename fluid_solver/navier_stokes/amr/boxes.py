@@ -172,23 +172,39 @@ def cells_of(box) -> np.ndarray:
 
 
 # -- proper nesting --------------------------------------------------------------------------------------
-def nesting_region(coarse_boxes, domain, width: int = 1) -> np.ndarray:
+def periodic_images(boxes, domain, periodic) -> np.ndarray:
+    """The boxes and their copies shifted by one domain length along every periodic axis (and their
+    combinations): what a box near a periodic face sees across it."""
+    b, dom = as_boxes(boxes), as_boxes(domain)[0]
+    n = dom[1] - dom[0] + 1
+    axes = [(-1, 0, 1) if periodic[a] else (0,) for a in range(3)]
+    shifts = np.array([[i, j, k] for i in axes[0] for j in axes[1] for k in axes[2]], dtype=np.int64) * n
+    return (b[None] + shifts[:, None, None, :]).reshape(-1, 2, 3)
+
+
+def nesting_region(coarse_boxes, domain, width: int = 1, periodic=(False,) * 3) -> np.ndarray:
     """Disjoint coarse boxes where a finer level may lie: the coarse level's cells at least `width` coarse
     cells away from the coarse level's boundary, except where that boundary is the physical domain
-    boundary (a fine level may touch the domain). Periodic images are not considered: a fine level that
-    touches a periodic face must span that axis (checked by `check_nesting`)."""
+    boundary (a fine level may touch the domain). Across a periodic face the coarse level continues
+    with its periodic images, so a fine level may touch it where the coarse level wraps around."""
     domain = as_boxes(domain)
-    outside = complement(coarse_boxes, domain)           # domain cells not on the coarse level
+    ext = domain.copy()
+    for a in range(3):
+        if periodic[a]:
+            ext[0, 0, a] -= width
+            ext[0, 1, a] += width
+    images = clip(periodic_images(coarse_boxes, domain, periodic), ext)
+    outside = difference(ext, images)                 # cells near the domain not on the coarse level
+    base = clip(coarse_boxes, domain)
     if outside.shape[0] == 0:
-        return as_boxes(coarse_boxes).copy()
+        return base
     forbidden = clip(grow(outside, width), domain)
-    base = difference(domain, complement(coarse_boxes, domain))
     return difference(base, forbidden)
 
 
 def check_nesting(fine_boxes, coarse_boxes, coarse_domain, width: int = 1, periodic=(False,) * 3) -> None:
     """Raise ValueError unless coarsen(fine) lies in the coarse level's nesting region (`width` coarse
-    cells), the fine boxes are aligned to coarse cells and disjoint."""
+    cells, periodic images included), the fine boxes are aligned to coarse cells and disjoint."""
     fine = as_boxes(fine_boxes)
     if fine.shape[0] == 0:
         return
@@ -196,22 +212,14 @@ def check_nesting(fine_boxes, coarse_boxes, coarse_domain, width: int = 1, perio
         raise ValueError("fine boxes must be unions of refined coarse cells (even lo, odd hi)")
     if not are_disjoint(fine):
         raise ValueError("boxes of one level overlap")
-    region = nesting_region(coarse_boxes, coarse_domain, width)
+    region = nesting_region(coarse_boxes, coarse_domain, width, periodic)
     if not covers(region, coarsen(fine)):
         raise ValueError(f"fine level not properly nested ({width} coarse cell(s)) in the coarse level")
-    dom = as_boxes(coarse_domain)[0]
-    cf = coarsen(fine)
-    for a in range(3):
-        if periodic[a]:
-            touches = (cf[:, 0, a] == dom[0, a]) | (cf[:, 1, a] == dom[1, a])
-            spans = (cf[:, 0, a] == dom[0, a]) & (cf[:, 1, a] == dom[1, a])
-            if np.any(touches & ~spans):
-                raise ValueError(f"a fine box touches the periodic faces of axis {a} without spanning it")
 
 
-def enforce_nesting(fine_boxes, coarse_boxes, coarse_domain, width: int = 1) -> np.ndarray:
+def enforce_nesting(fine_boxes, coarse_boxes, coarse_domain, width: int = 1, periodic=(False,) * 3) -> np.ndarray:
     """Clip fine boxes (fine index space) to the refined nesting region: disjoint, properly nested boxes."""
-    region = refine(nesting_region(coarse_boxes, coarse_domain, width))
+    region = refine(nesting_region(coarse_boxes, coarse_domain, width, periodic))
     fine = as_boxes(fine_boxes)
     if fine.shape[0] == 0 or region.shape[0] == 0:
         return np.zeros((0, 2, 3), dtype=np.int64)

@@ -80,7 +80,7 @@ def coarsen_all(h: AMRHierarchy) -> AMRHierarchy | None:
         for box in b:                                   # loop over boxes
             disjoint = np.concatenate([disjoint, bx.difference(box[None], disjoint)])
         coarse = out[-1]
-        b = bx.enforce_nesting(disjoint, coarse.boxes, coarse.domain, h.nesting_width)
+        b = bx.enforce_nesting(disjoint, coarse.boxes, coarse.domain, h.nesting_width, h.periodic)
         if b.shape[0] == 0:
             break
         dom = bx.refine(coarse.domain)[0]

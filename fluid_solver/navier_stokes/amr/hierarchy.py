@@ -103,19 +103,20 @@ def build_hierarchy(lower, upper, base_cells, tags, efficiency: float = 0.7, per
     base = np.asarray(base_cells, dtype=np.int64)
     doms = [np.array([[0, 0, 0], base * 2 ** l - 1], dtype=np.int64) for l in range(len(tags) + 1)]
     for l in range(len(tags) - 2, -1, -1):                     # 1. fine to coarse
-        grown = buffer_tags(tags[l + 1], nesting_width + 1, doms[l + 1][1] + 1)
+        grown = buffer_tags(tags[l + 1], nesting_width + 1, doms[l + 1][1] + 1, periodic)
         tags[l] = merge_tags(tags[l], coarsen_tags(grown))
     lower, upper = np.asarray(lower, float), np.asarray(upper, float)
     levels = [AMRLevel(0, (upper - lower) / base, doms[0], doms[0][None].copy())]
     for l, t in enumerate(tags):                                # 2. coarse to fine
         coarse = levels[-1]
-        region = bx.nesting_region(coarse.boxes, coarse.domain, nesting_width) if l > 0 else coarse.boxes
+        region = bx.nesting_region(coarse.boxes, coarse.domain, nesting_width, periodic) if l > 0 \
+            else coarse.boxes
         t = t[bx.contains_points(region, t)]
         if t.shape[0] == 0:
             break
         cl = berger_rigoutsos(t, efficiency, min_box_size, max_box_size)
-        fine = bx.enforce_nesting(bx.refine(cl), coarse.boxes, coarse.domain, nesting_width) if l > 0 \
-            else bx.refine(cl)
+        fine = bx.enforce_nesting(bx.refine(cl), coarse.boxes, coarse.domain, nesting_width, periodic) \
+            if l > 0 else bx.refine(cl)
         levels.append(AMRLevel(l + 1, coarse.dx / 2.0, doms[l + 1], fine))
     h = AMRHierarchy(lower, upper, tuple(bool(p) for p in periodic), levels, nesting_width, n_ranks)
     h.check()

@@ -63,7 +63,8 @@ def regrid(cfg: RefinementConfig, lower, upper, base_cells, periodic, n_ranks: i
 
     lower, upper = np.asarray(lower, float), np.asarray(upper, float)
     base = np.asarray(base_cells, dtype=np.int64)
-    tags = surface_tags(points, lower, (upper - lower) / base, base, cfg.levels, half_support, cfg.buffer_cells)
+    tags = surface_tags(points, lower, (upper - lower) / base, base, cfg.levels, half_support, cfg.buffer_cells,
+                        periodic=periodic)
     if vorticity_tags is not None and cfg.vorticity_threshold is not None:
         tags = [merge_tags(t, vorticity_tags(l)) for l, t in enumerate(tags)]
     h = build_hierarchy(lower, upper, base, tags, cfg.efficiency, periodic, n_ranks,

@@ -38,14 +38,31 @@ def surface_radius(finest_dx, half_support: float, buffer_cells: int) -> float:
     return (half_support + 0.5 + buffer_cells) * h
 
 
-def tag_near_points(points, x0, dx, cells, radius: float, norm: str = "max") -> np.ndarray:
+def periodic_point_images(pts, x0, length, radius, periodic):
+    """The points plus their images one period away along periodic axes, for points within `radius` of
+    a periodic face (the only ones whose images can reach a cell of the domain)."""
+    for a in range(3):
+        if not periodic[a]:
+            continue
+        near_lo = pts[:, a] - x0[a] <= radius
+        near_hi = x0[a] + length[a] - pts[:, a] <= radius
+        up, down = pts[near_lo].copy(), pts[near_hi].copy()
+        up[:, a] += length[a]
+        down[:, a] -= length[a]
+        pts = np.concatenate([pts, up, down])
+    return pts
+
+
+def tag_near_points(points, x0, dx, cells, radius: float, norm: str = "max", periodic=(False,) * 3) -> np.ndarray:
     """Unique (m, 3) cell indices of the level (spacing dx [m], index space 0..cells-1, lower corner x0 [m])
-    whose centre is within `radius` [m] of any point of `points` (N, 3) [m]. norm: 'max' or 'euclidean'."""
+    whose centre is within `radius` [m] of any point of `points` (N, 3) [m] or of its periodic images.
+    norm: 'max' or 'euclidean'."""
     pts = np.asarray(points, dtype=float).reshape(-1, 3)
     x0, dx = np.asarray(x0, float), np.asarray(dx, float)
     cells = np.asarray(cells, dtype=np.int64)
     if pts.shape[0] == 0:
         return np.zeros((0, 3), dtype=np.int64)
+    pts = periodic_point_images(pts, x0, cells * dx, radius, periodic)
     p = {"max": np.inf, "euclidean": 2}[norm]
     own = np.floor((pts - x0) / dx).astype(np.int64)
     # cells whose centre is within radius along axis a differ from the point's cell by at most reach[a]
@@ -65,7 +82,7 @@ def tag_near_points(points, x0, dx, cells, radius: float, norm: str = "max") -> 
 
 
 def surface_tags(points, x0, base_dx, base_cells, levels: int, half_support: float, buffer_cells: int,
-                 norm: str = "max") -> list:
+                 norm: str = "max", periodic=(False,) * 3) -> list:
     """Tags for `levels` refinement levels around Lagrangian points: tags[l] are level-l cells whose
     children must exist because a child centre lies within surface_radius(h_{l+1}) of a point. A child
     centre is at most h_{l+1}/2 per axis from its parent's centre, so level l tags with that much more
@@ -78,7 +95,7 @@ def surface_tags(points, x0, base_dx, base_cells, levels: int, half_support: flo
         dx, child = base_dx / 2 ** l, base_dx / 2 ** (l + 1)
         slack = 0.5 * float(np.max(child)) * (1.0 if norm == "max" else np.sqrt(3.0))
         r = surface_radius(child, half_support, buffer_cells) + slack
-        out.append(tag_near_points(points, x0, dx, base_cells * 2 ** l, r, norm))
+        out.append(tag_near_points(points, x0, dx, base_cells * 2 ** l, r, norm, periodic))
     return out
 
 
@@ -88,8 +105,9 @@ def tag_vorticity(vorticity_magnitude, threshold: float, offset=(0, 0, 0)) -> np
     return idx + np.asarray(offset, dtype=np.int64)
 
 
-def buffer_tags(tags, n: int, cells) -> np.ndarray:
-    """Grow a tag set by n cells in every direction (a cube: max norm), clipped to the index space."""
+def buffer_tags(tags, n: int, cells, periodic=(False,) * 3) -> np.ndarray:
+    """Grow a tag set by n cells in every direction (a cube: max norm), clipped to the index space or
+    wrapped around periodic axes."""
     tags = np.asarray(tags, dtype=np.int64).reshape(-1, 3)
     cells = np.asarray(cells, dtype=np.int64)
     out = _unique_rows(tags)
@@ -97,7 +115,11 @@ def buffer_tags(tags, n: int, cells) -> np.ndarray:
         offs = np.arange(-n, n + 1)
         grown = np.repeat(out, offs.size, axis=0)
         grown[:, a] += np.tile(offs, out.shape[0])
-        out = _unique_rows(grown[(grown[:, a] >= 0) & (grown[:, a] < cells[a])])
+        if periodic[a]:
+            grown[:, a] = np.mod(grown[:, a], cells[a])
+        else:
+            grown = grown[(grown[:, a] >= 0) & (grown[:, a] < cells[a])]
+        out = _unique_rows(grown)
     return out
 
 
