@@ -1,7 +1,7 @@
 """The case's `refinement` section and the regrid driver: tags -> hierarchy -> numbering.
 
     refinement: {levels: 2, buffer_cells: 4, efficiency: 0.7, regrid_interval: 10,
-                 kernel_half_support: 1.5, vorticity_threshold: null, max_box_size: null}
+                 vorticity_threshold: null, max_box_size: null, min_box_size: 2}
 
 `REFINEMENT_PROPERTIES` is the JSON-schema fragment for navier_stokes/schema.py (plain data, no heavy
 imports), with the defaults the loader fills in. `regrid` builds a hierarchy around the Lagrangian
@@ -26,6 +26,9 @@ REFINEMENT_PROPERTIES = {
                             "description": "also refine where |vorticity| exceeds this, 1/s (null: surface only)"},
     "max_box_size": {"type": ["integer", "null"], "minimum": 4, "default": None,
                      "description": "longest side of a box, cells of the level being clustered (null: no limit)"},
+    "min_box_size": {"type": "integer", "minimum": 1, "default": 2,
+                     "description": "Berger-Rigoutsos never cuts a box into sides shorter than this, cells of "
+                                    "the level being clustered (fewer, larger boxes: less ghost overhead)"},
 }
 
 
@@ -37,6 +40,7 @@ class RefinementConfig:
     regrid_interval: int = 10
     vorticity_threshold: float | None = None
     max_box_size: int | None = None
+    min_box_size: int = 2
 
     @classmethod
     def from_case(cls, section: dict | None) -> "RefinementConfig":
@@ -68,5 +72,5 @@ def regrid(cfg: RefinementConfig, lower, upper, base_cells, periodic, n_ranks: i
     if vorticity_tags is not None and cfg.vorticity_threshold is not None:
         tags = [merge_tags(t, vorticity_tags(l)) for l, t in enumerate(tags)]
     h = build_hierarchy(lower, upper, base, tags, cfg.efficiency, periodic, n_ranks,
-                        max_box_size=cfg.max_box_size)
+                        max_box_size=cfg.max_box_size, min_box_size=cfg.min_box_size)
     return h, LeafNumbering(h)
