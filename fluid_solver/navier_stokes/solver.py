@@ -31,6 +31,7 @@ from .linear_solvers import KrylovSolver, init_petsc, parse_options
 from .operators import dirichlet_faces, divergence_csr, gradient_csr, laplacian_csr, petsc_matrix
 
 log = logging.getLogger(__name__)
+MAX_DENSE_COARSE_CELLS = 2048   # largest coarsest multigrid level solved densely (SVD)
 
 
 class UnstableStepError(RuntimeError):
@@ -138,9 +139,14 @@ class NavierStokesSolver:
                 coarse_ops = rediscretised_operators(PETSc, self.comm, self.bounds, levels, self.grid.x0,
                                                      self.grid.x1, self.size, self.rank)
             user_keys = [k for k, _ in parse_options(opts.get("pressure") or "")]
-            if not interps and "pc_type" not in user_keys:      # default mg, but nothing to coarsen
-                log.info("pressure: %s cells cannot be coarsened geometrically; using GAMG", cells)
+            coarsest = int(np.prod(levels[-1]["cells"])) if levels else int(np.prod(cells))
+            # The coarse solve is dense (SVD with the constant null space): a coarsest level that odd cell
+            # counts left large would cost minutes to set up (measured: 14 min before step 1 on 30x30x25).
+            too_coarse = self.bounds.pressure_has_null_space and coarsest > MAX_DENSE_COARSE_CELLS
+            if (not interps or too_coarse) and "pc_type" not in user_keys:
+                log.info("pressure: %s cells coarsen geometrically only to %d cells; using GAMG", cells, coarsest)
                 self.pressure_ksp.options["pc_type"] = "gamg"
+                interps = coarse_ops = None
         self.pressure_ksp.set_operator(A, interps, coarse_ops)
         self._helmholtz = {}                 # a0 -> list of 3 KrylovSolver
         self._helmholtz_used = {}            # a0 -> last step that used it
