@@ -29,10 +29,10 @@ def krylov(h, spec, options):
     from fluid_solver.navier_stokes.linear_solvers import init_petsc
     PETSc = init_petsc()
     bounds = Boundaries(spec)
-    mats, Ps = levels(h, bounds)
+    mats, Ps, sizes = levels(h, bounds)
     lv = LeafNumbering(h)
     ksp = PETSc.KSP().create(comm=PETSc.COMM_WORLD)
-    pm = configure_pcmg(PETSc, ksp, mats, Ps)
+    pm = configure_pcmg(PETSc, ksp, mats, Ps, sizes)
     ns = PETSc.NullSpace().create(constant=True, comm=PETSc.COMM_WORLD)
     pm[0].setNullSpace(ns)
     prefix = f"amrmg{id(ksp)}_"
@@ -108,7 +108,7 @@ def test_composite_multigrid_on_a_pipe(mode):
     from fluid_solver.navier_stokes.amr.composite_mg import levels
     h = pipe_hierarchy()
     bounds = Boundaries({"x_min": "outflow", "x_max": "outflow", "z_min": "periodic", "z_max": "periodic"})
-    mats, _ = levels(h, bounds, mode=mode)
+    mats, _, _ = levels(h, bounds, mode=mode)
     sizes = [m.shape[0] for m in mats]
     assert sum(sizes) < (1.3 if mode == "all" else 1.8) * sizes[0]
     from fluid_solver.navier_stokes.linear_solvers import init_petsc
@@ -120,10 +120,10 @@ def test_composite_multigrid_on_a_pipe(mode):
 
 
 def krylov_pipe(PETSc, h, bounds, options, mode):
-    mats, Ps = levels(h, bounds, mode=mode)
+    mats, Ps, sizes = levels(h, bounds, mode=mode)
     lv = LeafNumbering(h)
     ksp = PETSc.KSP().create(comm=PETSc.COMM_WORLD)
-    pm = configure_pcmg(PETSc, ksp, mats, Ps)
+    pm = configure_pcmg(PETSc, ksp, mats, Ps, sizes)
     prefix = f"amrpipe{id(ksp)}_"
     ksp.setOptionsPrefix(prefix)
     opts = PETSc.Options()

@@ -12,9 +12,9 @@ HERE = Path(__file__).parent
 ROOT = HERE.parent.parent
 
 
-def mpirun(n, out):
+def mpirun(n, out, kind="amg"):
     cmd = ["mpiexec", "--allow-run-as-root", "--oversubscribe", "-n", str(n), sys.executable,
-           str(HERE / "parallel_poisson.py"), str(out)]
+           str(HERE / "parallel_poisson.py"), str(out), kind]
     env = dict(os.environ, PYTHONPATH=f"{ROOT}{os.pathsep}{HERE}", OMP_NUM_THREADS="1")
     subprocess.run(cmd, check=True, env=env, timeout=120, capture_output=True)
     return np.load(out)
@@ -33,5 +33,20 @@ def test_two_rank_assembly_and_solve_match_one_rank(tmp_path):
     assert np.abs(one["Ax"] - two["Ax"]).max() < 1e-12 * np.abs(one["Ax"]).max()
     # both solves converged to rtol 1e-12 (p = 0 on x_max: nonsingular), so they agree far below 1e-8
     assert one["reason"] > 0 and two["reason"] > 0
+    scale = np.abs(one["solution"]).max()
+    assert np.abs(one["solution"] - two["solution"]).max() < 1e-8 * scale
+
+
+@pytest.mark.mpi
+@pytest.mark.skipif(shutil.which("mpiexec") is None, reason="no mpiexec")
+def test_composite_multigrid_on_two_ranks(tmp_path):
+    """The composite MG levels assembled per rank (coarsened boxes keep their owner, the halved base is
+    rebalanced): same operator, same iteration count to within 1, solutions agree (rtol 1e-12)."""
+    one = mpirun(1, tmp_path / "one.npz", "mg")
+    two = mpirun(2, tmp_path / "two.npz", "mg")
+    assert one["reason"] > 0 and two["reason"] > 0
+    assert one["mg_levels"] >= 4 and two["mg_levels"] >= 4
+    assert abs(int(one["iterations"]) - int(two["iterations"])) <= 1, (one["iterations"], two["iterations"])
+    assert np.abs(one["Ax"] - two["Ax"]).max() < 1e-12 * np.abs(one["Ax"]).max()
     scale = np.abs(one["solution"]).max()
     assert np.abs(one["solution"] - two["solution"]).max() < 1e-8 * scale

@@ -142,13 +142,13 @@ def main(argv=None):
               f"{us / ref:.1f} x reference")
     from .composite_mg import configure_pcmg, levels
     t0 = time.perf_counter()
-    mats, Ps = levels(h, cp_bounds)
+    mats, Ps, sizes = levels(h, cp_bounds)
     print(f"composite MG: {len(mats)} levels of {[m.shape[0] for m in mats]} cells, built in "
           f"{time.perf_counter() - t0:.2f} s")
     for name, opts in MG_SOLVERS.items():
         ksp = PETSc.KSP().create()
         t0 = time.perf_counter()
-        pm = configure_pcmg(PETSc, ksp, mats, Ps)
+        pm = configure_pcmg(PETSc, ksp, mats, Ps, sizes)
         ksp, setup = _ksp(PETSc, pm[0], opts, name.replace("+", "_").replace(" ", "_") + "_", ksp)
         setup += time.perf_counter() - t0
         ts, its, reason = _timed_solve(ksp, b)

@@ -14,8 +14,10 @@ trilinear interpolation of its parent and the parent's neighbours on its side (3
 nesting keeps those on level k-1; outside the domain the mirror rule of the pressure boundary). Below
 the base it is multigrid.prolongation_1d's tensor product.
 
-Serial (one rank) for now: the numbering of each level must be the contiguous per-rank blocks of PETSc
-for a parallel version (LeafNumbering already is; the base coarsening below C_0 is not yet).
+In parallel (`rank=`), every MG level's numbering is a LeafNumbering, contiguous per rank: coarsened
+boxes keep their owner, the halved base is rebalanced, and each rank assembles only its rows. The base
+is then coarsened with `coarsen_all` while it can be halved on every axis; the serial path also
+semi-coarsens it (multigrid.prolongation_1d's tensor product).
 """
 from __future__ import annotations
 
@@ -33,13 +35,18 @@ def truncated(h: AMRHierarchy, n_levels: int) -> AMRHierarchy:
     return AMRHierarchy(h.x0, h.x1, h.periodic, h.levels[:n_levels], h.nesting_width, h.n_ranks)
 
 
-def prolongation(fine: LeafNumbering, coarse: LeafNumbering, dirichlet) -> sp.csr_matrix:
-    """(fine.n x coarse.n): coarse = fine hierarchy without its finest level k."""
+def _row_block(fine: LeafNumbering, rank):
+    return (0, fine.n) if rank is None else tuple(int(v) for v in fine.rank_ranges[rank])
+
+
+def prolongation(fine: LeafNumbering, coarse: LeafNumbering, dirichlet, rank=None) -> sp.csr_matrix:
+    """(fine rows, all or `rank`'s) x coarse.n: coarse = fine hierarchy without its finest level k."""
     k = fine.h.n_levels - 1
     R, C, V = [], [], []
     n_c = fine.h.levels[k - 1].cells
+    start, stop = _row_block(fine, rank)
     for l in range(fine.h.n_levels):                   # one vectorised pass per level
-        idx, rows = fine.leaf_cells(l)
+        idx, rows = fine.leaf_cells(l, rank)
         if rows.size == 0:
             continue
         if l < k:                                       # shared leaf: identity
@@ -56,7 +63,7 @@ def prolongation(fine: LeafNumbering, coarse: LeafNumbering, dirichlet) -> sp.cs
                 raise ValueError("prolongation stencil leaves level k-1: hierarchy not properly nested")
             R.append(rows); C.append(num); V.append(w * sign)
     r, c, v = (np.concatenate(x) for x in (R, C, V))
-    P = sp.csr_matrix((v, (r, c)), shape=(fine.n, coarse.n))
+    P = sp.csr_matrix((v, (r - start, c)), shape=(stop - start, coarse.n))
     P.sum_duplicates()
     return P
 
@@ -70,34 +77,41 @@ def coarsen_all(h: AMRHierarchy) -> AMRHierarchy | None:
     if np.any(base % 2) or np.any(base < 4):
         return None
     lower, upper = h.x0, h.x1
-    new = AMRHierarchy.from_boxes(lower, upper, base // 2, [], h.periodic)
+    new = AMRHierarchy.from_boxes(lower, upper, base // 2, [], h.periodic, n_ranks=h.n_ranks)
     out = [new.levels[0]]
     for lev in h.levels[1:]:
         b = bx.coarsen(lev.boxes)
         b[:, 0] -= b[:, 0] % 2
         b[:, 1] += 1 - b[:, 1] % 2
-        disjoint = np.zeros((0, 2, 3), dtype=np.int64)
-        for box in b:                                   # loop over boxes
-            disjoint = np.concatenate([disjoint, bx.difference(box[None], disjoint)])
+        pieces, owners = [np.zeros((0, 2, 3), dtype=np.int64)], [np.zeros(0, dtype=np.int64)]
+        for box, r in zip(b, lev.ranks):                # loop over boxes; a piece keeps its box's owner
+            part = bx.difference(box[None], np.concatenate(pieces))
+            pieces.append(part)
+            owners.append(np.full(part.shape[0], r))
+        disjoint, owner = np.concatenate(pieces), np.concatenate(owners)
         coarse = out[-1]
-        b = bx.enforce_nesting(disjoint, coarse.boxes, coarse.domain, h.nesting_width, h.periodic)
+        region = bx.refine(bx.nesting_region(coarse.boxes, coarse.domain, h.nesting_width, h.periodic))
+        if disjoint.shape[0] == 0 or region.shape[0] == 0:
+            break
+        b, ia, _ = bx.intersect_all(disjoint, region)
         if b.shape[0] == 0:
             break
         dom = bx.refine(coarse.domain)[0]
-        out.append(type(coarse)(len(out), coarse.dx / 2.0, dom, b))
+        out.append(type(coarse)(len(out), coarse.dx / 2.0, dom, b, owner[ia]))
     new.levels = out
     new.check()
     return new
 
 
-def prolongation_general(fine: LeafNumbering, coarse: LeafNumbering, dirichlet) -> sp.csr_matrix:
+def prolongation_general(fine: LeafNumbering, coarse: LeafNumbering, dirichlet, rank=None) -> sp.csr_matrix:
     """(fine.n x coarse.n) trilinear interpolation from any coarser composite grid of the same domain:
     each fine leaf takes the 8 cells around its centre on the finest coarse level that holds all 8
     (covered coarse cells via value_stencil, i.e. the mean of their children; mirror images outside the
     domain)."""
     R, C, V = [], [], []
     x_all = fine.centres()
-    pending = np.arange(fine.n)
+    start, stop = _row_block(fine, rank)
+    pending = np.arange(start, stop)
     corners = np.argwhere(np.ones((2, 2, 2)))
     for j in range(coarse.h.n_levels - 1, -1, -1):
         if pending.size == 0:
@@ -124,38 +138,58 @@ def prolongation_general(fine: LeafNumbering, coarse: LeafNumbering, dirichlet) 
     if pending.size:
         raise ValueError("fine cells outside the coarse composite grid")
     r, c, v = (np.concatenate(x) for x in (R, C, V))
-    P = sp.csr_matrix((v, (r, c)), shape=(fine.n, coarse.n))
+    P = sp.csr_matrix((v, (r - start, c)), shape=(stop - start, coarse.n))
     P.sum_duplicates()
     return P
 
 
-def levels(h: AMRHierarchy, bounds, max_coarse_cells: int = 512, mode: str = "all"):
-    """([operators -M finest first], [prolongations P_k: level k+1 <- level k, finest first]).
+def levels(h: AMRHierarchy, bounds, max_coarse_cells: int = 512, mode: str = "all", rank: int | None = None):
+    """(operators -M, prolongations P_k (level k+1 <- level k), sizes (n_local, n_global)), finest first.
+
     mode 'all': coarsen the whole hierarchy while the base can be halved (each MG level ~8x smaller),
-    then remove the finest level per MG level; 'finest': only remove the finest level per MG level."""
+    then remove the finest level per MG level; 'finest': only remove the finest level per MG level.
+    rank: assemble only that rank's rows (parallel: every level's numbering is contiguous per rank);
+    in parallel the base is coarsened only as long as it can be halved on every axis."""
     from ..multigrid import coarsen_counts, prolongation_1d
-    if h.n_ranks != 1:
-        raise NotImplementedError("composite multigrid is serial for now")
-    mats, Ps = [], []
+    parallel = h.n_ranks > 1
+    if parallel and rank is None:
+        raise ValueError("a hierarchy distributed over ranks needs rank=")
     fine = LeafNumbering(h)
     cp = CompositePoisson(fine, bounds)
-    mats.append(cp.matrix_csr())
+    mats, Ps, sizes = [cp.matrix_csr(rank)], [], []
     dirichlet = cp.dirichlet
-    while mode == "all" and h.n_levels > 1 and fine.n > max_coarse_cells:
+
+    def size(lv):
+        lo, hi = _row_block(lv, rank)
+        return hi - lo, lv.n
+
+    sizes.append(size(fine))
+    while fine.n > max_coarse_cells and (mode == "all" and h.n_levels > 1 or parallel and h.n_levels == 1):
         hc = coarsen_all(h)
         if hc is None:
             break
         coarse = LeafNumbering(hc)
-        Ps.append(prolongation_general(fine, coarse, dirichlet))
-        mats.append(CompositePoisson(coarse, bounds).matrix_csr())
+        Ps.append(prolongation_general(fine, coarse, dirichlet, rank))
+        mats.append(CompositePoisson(coarse, bounds).matrix_csr(rank))
+        sizes.append(size(coarse))
         h, fine = hc, coarse
     for n in range(h.n_levels - 1, 0, -1):               # composite levels
         coarse = LeafNumbering(truncated(h, n))
-        Ps.append(prolongation(fine, coarse, dirichlet))
-        mats.append(CompositePoisson(coarse, bounds).matrix_csr())
-        fine = coarse
-    cells = tuple(int(c) for c in h.levels[0].cells)     # uniform coarsening of the base
-    while int(np.prod(cells)) > max_coarse_cells:
+        Ps.append(prolongation(fine, coarse, dirichlet, rank))
+        mats.append(CompositePoisson(coarse, bounds).matrix_csr(rank))
+        sizes.append(size(coarse))
+        fine, h = coarse, truncated(h, n)
+    while parallel and fine.n > max_coarse_cells:         # the base, halved while possible
+        hc = coarsen_all(h)
+        if hc is None:
+            break
+        coarse = LeafNumbering(hc)
+        Ps.append(prolongation_general(fine, coarse, dirichlet, rank))
+        mats.append(CompositePoisson(coarse, bounds).matrix_csr(rank))
+        sizes.append(size(coarse))
+        h, fine = hc, coarse
+    cells = tuple(int(c) for c in h.levels[0].cells)     # serial: uniform (semi-)coarsening of the base
+    while not parallel and int(np.prod(cells)) > max_coarse_cells:
         nxt = coarsen_counts(cells)
         if nxt is None:
             break
@@ -164,22 +198,25 @@ def levels(h: AMRHierarchy, bounds, max_coarse_cells: int = 512, mode: str = "al
         Ps.append(sp.kron(P1[0], sp.kron(P1[1], P1[2]), format="csr"))
         hc = AMRHierarchy.from_boxes(h.x0, h.x1, nxt, [], h.periodic)
         mats.append(CompositePoisson(LeafNumbering(hc), bounds).matrix_csr())
+        sizes.append((int(np.prod(nxt)),) * 2)
         cells = nxt
-    return mats, Ps
+    return mats, Ps, sizes
 
 
-def configure_pcmg(PETSc, ksp, mats, Ps, comm=None):
-    """Put the levels into ksp's PC as PCMG (rediscretised operators, no Galerkin products)."""
+def configure_pcmg(PETSc, ksp, mats, Ps, sizes=None, comm=None):
+    """Put the levels into ksp's PC as PCMG (rediscretised operators, no Galerkin products). sizes:
+    (n_local, n_global) per level, from `levels` (default: serial)."""
     from ..operators import petsc_matrix
     comm = PETSc.COMM_WORLD if comm is None else comm
-    pm = [petsc_matrix(PETSc, comm, A, A.shape, A.shape) for A in mats]
+    sizes = [(A.shape[0], A.shape[0]) for A in mats] if sizes is None else sizes
+    pm = [petsc_matrix(PETSc, comm, A, n, n) for A, n in zip(mats, sizes)]
     ksp.setOperators(pm[0])
     pc = ksp.getPC()
     pc.setType("mg")
     n = len(pm)
     pc.setMGLevels(n)
     for i, P in enumerate(Ps):                # level n-1 is the finest
-        pc.setMGInterpolation(n - 1 - i, petsc_matrix(PETSc, comm, P, (P.shape[0],) * 2, (P.shape[1],) * 2))
+        pc.setMGInterpolation(n - 1 - i, petsc_matrix(PETSc, comm, P, sizes[i], sizes[i + 1]))
     for i, A in enumerate(pm[1:], start=1):
         level = n - 1 - i
         (pc.getMGCoarseSolve() if level == 0 else pc.getMGSmoother(level)).setOperators(A)
