@@ -250,6 +250,24 @@ class ImmersedNavierStokesParticipant(NavierStokesParticipant):
             rows["fluid/immersed_boundary/operator_builds"] = np.asarray(float(self.body.operator_builds))
         return rows
 
+    def checkpoint(self) -> dict[str, np.ndarray]:
+        out = super().checkpoint()
+        if self.body is not None:
+            out.update(ib_kin_now=self._kin_now, ib_slip=np.asarray(self.slip, dtype=float),
+                       ib_operator_builds=np.array(self.body.operator_builds))
+            if self._kin_prev is not None:
+                out["ib_kin_prev"] = self._kin_prev
+        return out
+
+    def restart(self, arrays: dict[str, np.ndarray]) -> None:
+        super().restart(arrays)
+        if self.body is not None:
+            self._kin_now = np.array(arrays["ib_kin_now"])
+            self._kin_prev = np.array(arrays["ib_kin_prev"]) if "ib_kin_prev" in arrays else None
+            self.slip = [float(x) for x in arrays["ib_slip"]]
+            self.body.move(self._kin_now)          # where the uninterrupted run's body is after its commit
+            self.body.operator_builds = int(arrays["ib_operator_builds"])
+
     def finalize(self, status: str) -> dict:
         summary = super().finalize(status)
         if self.body is not None:

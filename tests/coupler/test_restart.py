@@ -100,3 +100,16 @@ def test_solver_without_checkpoints_is_refused(tmp_path, write_case):
     assert proc.returncode != 0
     assert "output.checkpoint_interval: the fluid solver 'added_mass' cannot write or read checkpoints" in (
         proc.stdout + proc.stderr)
+
+
+def test_immersed_boundary_restart(tmp_path):
+    """Navier-Stokes with a moving immersed body (the oscillating cylinder, coarse): fluid state, body
+    kinematics history and operator counters all come back."""
+    sets = ["time.end=2.0", "output.checkpoint_interval=4", "fluid.base_cells=[32, 32, 2]"]
+    case = REPO / "cases" / "verification" / "oscillating_cylinder.yaml"
+    full, again = tmp_path / "full", tmp_path / "again"
+    proc = run(case, full, *sets)
+    assert proc.returncode == 0, proc.stderr
+    proc = run(case, again, *sets, restart=full)
+    assert proc.returncode == 0, proc.stderr
+    assert_same_history(full, again)
