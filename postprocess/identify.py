@@ -132,7 +132,8 @@ def identify(values: np.ndarray, dt_s: float, start_index: int = 0, start_time_s
         fit, freq, zeta = fit_and_prune(raw, dt_s, cands.frequency_hz, cands.damping_ratio, band_hz)
         fit, freq, zeta = split_modes(raw, dt_s, fit, freq, zeta, band_hz)
         if fit is not None:   # final pass weights each channel by its own noise level
-            fit, freq, zeta = fit_and_prune(raw, dt_s, freq, zeta, band_hz, passes=2, noise_psd_factor=psd)
+            fit, freq, zeta = fit_and_prune(raw, dt_s, freq, zeta, band_hz, passes=2, noise_psd_factor=psd,
+                                            final=True)
     else:
         fit, freq, zeta = None, cands.frequency_hz, cands.damping_ratio
     modes = []

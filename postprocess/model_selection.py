@@ -11,7 +11,7 @@ from .refine import DAMPING_BOUNDS, basis, local_fit, refine, significance_thres
 SPLIT_FALSE_ALARM = 1e-6
 
 
-def fit_and_prune(values, dt_s, freq, zeta, band_hz, passes=1, noise_psd_factor=1.0):
+def fit_and_prune(values, dt_s, freq, zeta, band_hz, passes=1, noise_psd_factor=1.0, final=False):
     """Refine, drop the modes that are noise (χ² below the false-alarm level), sit at a bound, left the
     band or duplicate a neighbour (two candidates converged onto one mode); refit until none is dropped."""
     threshold = significance_threshold(values.shape[1])
@@ -19,10 +19,19 @@ def fit_and_prune(values, dt_s, freq, zeta, band_hz, passes=1, noise_psd_factor=
     while freq.size:
         fit = refine(values, dt_s, freq, zeta, band_hz, passes=passes, noise_psd_factor=noise_psd_factor)
         f, z = fit.frequency_hz, fit.damping_ratio
-        drop = (fit.significance < threshold) | (z >= 0.99 * DAMPING_BOUNDS[1]) | (f > band_hz)
-        sigma = np.hypot(fit.frequency_std_hz[1:], fit.frequency_std_hz[:-1])
-        for i in np.flatnonzero(np.diff(f) < np.maximum(1e-6 * f[1:], 0.5 * sigma)):
-            drop[i if fit.significance[i] < fit.significance[i + 1] else i + 1] = True
+        at_bound = z >= 0.99 * DAMPING_BOUNDS[1]
+        if final:
+            # in the final model a mode pinned at the lower damping bound has no determined damping: noise
+            # fitted by a growing oscillation (earlier passes may still move such a mode to a real one)
+            at_bound |= z <= 0.99 * DAMPING_BOUNDS[0]
+        drop = (fit.significance < threshold) | at_bound | (f > band_hz)
+        # duplicates are neighbours in frequency: the refinement may move modes past each other, so compare
+        # in sorted order (comparing in input order took negative gaps for duplicates and dropped real modes)
+        order = np.argsort(f, kind="stable")
+        fs, sd, sig = f[order], fit.frequency_std_hz[order], fit.significance[order]
+        sigma = np.hypot(sd[1:], sd[:-1])
+        for i in np.flatnonzero(np.diff(fs) < np.maximum(1e-6 * fs[1:], 0.5 * sigma)):
+            drop[order[i] if sig[i] < sig[i + 1] else order[i + 1]] = True
         if not drop.any():
             return fit, f, z
         freq, zeta = f[~drop], z[~drop]     # strictly fewer modes each round: the loop ends

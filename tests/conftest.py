@@ -13,12 +13,19 @@ REPO = Path(__file__).resolve().parents[1]
 PYTHON = sys.executable
 
 
+def clean_env(extra=None) -> dict:
+    """The environment for a child MPI job: Python's view of it. Once this test process has initialised MPI
+    itself (in-process solver tests), Open MPI has put its singleton's variables into the C environment,
+    which a child started without an explicit env would inherit, and its mpiexec then fails silently."""
+    env = dict(os.environ)
+    env.update(extra or {})
+    env["PYTHONPATH"] = str(REPO) + os.pathsep + env.get("PYTHONPATH", "")
+    return env
+
+
 def run_fsi(*args, cwd=None, env=None, timeout=300) -> subprocess.CompletedProcess:
     """`fsi ARGS` as a user types it (same interpreter as the tests), output captured."""
-    full_env = dict(os.environ)
-    full_env.update(env or {})
-    full_env["PYTHONPATH"] = str(REPO) + os.pathsep + full_env.get("PYTHONPATH", "")
-    return subprocess.run([PYTHON, "-m", "coupler.cli", *map(str, args)], cwd=cwd or REPO, env=full_env,
+    return subprocess.run([PYTHON, "-m", "coupler.cli", *map(str, args)], cwd=cwd or REPO, env=clean_env(env),
                           capture_output=True, text=True, timeout=timeout)
 
 

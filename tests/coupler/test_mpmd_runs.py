@@ -13,7 +13,7 @@ import pytest
 
 from coupler import launcher
 from coupler.case import load_case
-from tests.conftest import OSCILLATOR_CASE, REPO, run_fsi
+from tests.conftest import OSCILLATOR_CASE, REPO, clean_env, run_fsi
 
 pytestmark = pytest.mark.mpi
 
@@ -138,7 +138,7 @@ def test_participant_that_never_starts_is_reported(write_case, tmp_path):
     cmd = _mpmd(write_case(OSCILLATOR_CASE), tmp_path / "r",
                 replace_structure=[sys.executable, "-c", "import time; time.sleep(60)"])
     t0 = time.monotonic()
-    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=60, cwd=REPO)
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=60, cwd=REPO, env=clean_env())
     assert proc.returncode != 0
     assert time.monotonic() - t0 < 20
     assert "not every process of the MPI job started within 3 s" in proc.stderr
@@ -146,7 +146,7 @@ def test_participant_that_never_starts_is_reported(write_case, tmp_path):
 
 def test_missing_role_is_reported(write_case, tmp_path):
     cmd = _mpmd(write_case(OSCILLATOR_CASE), tmp_path / "r", drop_structure=True)
-    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=60, cwd=REPO)
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=60, cwd=REPO, env=clean_env())
     assert proc.returncode != 0
     assert "has no structure process" in proc.stderr
 

@@ -8,7 +8,7 @@ import h5py
 import numpy as np
 import pytest
 
-from tests.conftest import REPO, run_fsi
+from tests.conftest import clean_env, REPO, run_fsi
 
 pytestmark = pytest.mark.mpi
 OSCILLATOR = REPO / "cases" / "verification" / "oscillator_added_mass.yaml"
@@ -96,7 +96,7 @@ def test_solver_without_checkpoints_is_refused(tmp_path, write_case):
     cmd = launcher.mpiexec_command(case, path, tmp_path / "r", ["output.checkpoint_interval=5"])
     i = cmd.index("fluid_solver")
     cmd = cmd[:i - 2] + [sys.executable, str(REPO / "benchmarks" / "busy_fluid.py")] + cmd[i + 1:]
-    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=60, cwd=REPO)
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=60, cwd=REPO, env=clean_env())
     assert proc.returncode != 0
     assert "output.checkpoint_interval: the fluid solver 'added_mass' cannot write or read checkpoints" in (
         proc.stdout + proc.stderr)
