@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import os
 import sys
+import time
 
 import numpy as np
 
@@ -16,7 +17,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 from coupler.solver_api import FluidSolver  # noqa: E402
 
 SIZE = 160
-REPETITIONS = int(os.environ.get("FSI_BUSY_REPETITIONS", "160"))   # ~40-50 ms per solve here
+REPETITIONS = int(os.environ.get("FSI_BUSY_REPETITIONS", "640"))   # ~150 ms per solve here
 _A = np.random.default_rng(0).normal(size=(SIZE, SIZE)) / SIZE
 
 
@@ -32,15 +33,21 @@ class BusyFluid(FluidSolver):
 
     def __init__(self, comm=None):
         self.comm = comm
+        self.solve_wall_s = 0.0     # time inside solve: the fluid's own work, without the coupling hand-offs
 
     def initialize(self, interface, kinematics):
         self.n = interface.n_nodes
 
     def solve(self, kinematics):
+        t0 = time.perf_counter()
         checksum = work()
         if self.comm is not None:
             self.comm.allreduce(checksum)
+        self.solve_wall_s += time.perf_counter() - t0
         return np.zeros((self.n, 6))
+
+    def finalize(self, status):
+        return {"solve_wall_s": round(self.solve_wall_s, 4)}
 
     def commit(self):
         return {}

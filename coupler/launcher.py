@@ -83,7 +83,11 @@ def mpiexec_command(case, case_path, results, overrides=(), mpi: MPIInfo | None 
         if not for_cluster and hasattr(os, "geteuid") and os.geteuid() == 0:
             flags.append("--allow-run-as-root")
         if not for_cluster and sum(counts.values()) > available_cores():
-            flags.append("--oversubscribe")
+            # More ranks than cores: ranks go round-robin over the cores, bound, so that the fluid ranks
+            # (world ranks 1..NF) sit on different cores, each sharing with a mostly sleeping coupler or
+            # structure. Unbound, a fluid rank woken from its short wait between solves can be placed on
+            # its partner's core until the balancer moves it (measured: the fluid's own work 3-24 % slower).
+            flags += ["--oversubscribe", "--bind-to", "core:overload-allowed"]
         for name, value in THREAD_VARIABLES.items():
             flags += ["-x", f"{name}={value}"]
     elif mpi.flavour == "mpich":
