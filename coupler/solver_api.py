@@ -127,6 +127,19 @@ class StepSolver(abc.ABC):
         return {}
 
 
+class Stateless:
+    """Mixin for solvers with nothing to carry between steps: nothing to commit or to checkpoint."""
+
+    def commit(self) -> dict[str, np.ndarray]:
+        return {}
+
+    def checkpoint(self) -> dict[str, np.ndarray]:
+        return {}
+
+    def restart(self, arrays: dict[str, np.ndarray]) -> None:
+        pass
+
+
 class StructureSolver(StepSolver):
     """Receives loads, returns kinematics."""
 

@@ -3,24 +3,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from coupler.solver_api import FluidSolver, InterfaceDescription, SolverContext
+from coupler.solver_api import FluidSolver, InterfaceDescription, SolverContext, Stateless
 
 
-class VacuumFluid(FluidSolver):
+class VacuumFluid(Stateless, FluidSolver):
     def initialize(self, interface: InterfaceDescription, kinematics: np.ndarray) -> None:
         self.n = interface.n_nodes
 
     def solve(self, kinematics: np.ndarray) -> np.ndarray:
         return np.zeros((self.n, 6))
-
-    def commit(self) -> dict:
-        return {}
-
-    def checkpoint(self) -> dict:
-        return {}
-
-    def restart(self, arrays) -> None:
-        pass
 
 
 def build(context: SolverContext) -> VacuumFluid:

@@ -3,10 +3,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from coupler.solver_api import InterfaceDescription, SolverContext, StructureSolver
+from coupler.solver_api import InterfaceDescription, SolverContext, Stateless, StructureSolver
 
 
-class NoBody(StructureSolver):
+class NoBody(Stateless, StructureSolver):
     def interface(self) -> InterfaceDescription:
         return InterfaceDescription.empty()
 
@@ -15,15 +15,6 @@ class NoBody(StructureSolver):
 
     def solve(self, loads: np.ndarray) -> np.ndarray:
         return np.zeros((0, 12))
-
-    def commit(self) -> dict:
-        return {}
-
-    def checkpoint(self) -> dict:
-        return {}
-
-    def restart(self, arrays) -> None:
-        pass
 
 
 def build(context: SolverContext) -> NoBody:

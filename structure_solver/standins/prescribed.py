@@ -7,11 +7,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from coupler.solver_api import InterfaceDescription, SolverContext, StructureSolver
+from coupler.solver_api import InterfaceDescription, SolverContext, Stateless, StructureSolver
 from structure_solver.standins.polyline import discretise
 
 
-class PrescribedMotion(StructureSolver):
+class PrescribedMotion(Stateless, StructureSolver):
+    """x(t) is a function of time alone: nothing to carry between steps or to checkpoint."""
+
     def __init__(self, points, element_length, outer_diameter, amplitude, frequency, phase=0.0):
         self.nodes, self.elements, self.tributary = discretise(points, element_length)
         self.diameter = float(outer_diameter)
@@ -43,11 +45,6 @@ class PrescribedMotion(StructureSolver):
     def commit(self) -> dict:
         return {"probes/body/displacement": self.kinematics_at(self.t_new)[0, 0:3]}
 
-    def checkpoint(self) -> dict:
-        return {}            # the motion is a function of time alone
-
-    def restart(self, arrays) -> None:
-        pass
 
 
 def build(context: SolverContext) -> PrescribedMotion:

@@ -163,31 +163,29 @@ def levels(h: AMRHierarchy, bounds, max_coarse_cells: int = 512, mode: str = "al
         lo, hi = _row_block(lv, rank)
         return hi - lo, lv.n
 
+    def halve_whole_hierarchy(h, fine, keep_going):
+        """Coarsen every level by 2 while `keep_going(h, fine)` and the hierarchy allows it."""
+        while fine.n > max_coarse_cells and keep_going(h):
+            hc = coarsen_all(h)
+            if hc is None:
+                break
+            coarse = LeafNumbering(hc)
+            Ps.append(prolongation_general(fine, coarse, dirichlet, rank))
+            mats.append(CompositePoisson(coarse, bounds).matrix_csr(rank))
+            sizes.append(size(coarse))
+            h, fine = hc, coarse
+        return h, fine
+
     sizes.append(size(fine))
-    while fine.n > max_coarse_cells and (mode == "all" and h.n_levels > 1 or parallel and h.n_levels == 1):
-        hc = coarsen_all(h)
-        if hc is None:
-            break
-        coarse = LeafNumbering(hc)
-        Ps.append(prolongation_general(fine, coarse, dirichlet, rank))
-        mats.append(CompositePoisson(coarse, bounds).matrix_csr(rank))
-        sizes.append(size(coarse))
-        h, fine = hc, coarse
+    h, fine = halve_whole_hierarchy(
+        h, fine, lambda h: mode == "all" and h.n_levels > 1 or parallel and h.n_levels == 1)
     for n in range(h.n_levels - 1, 0, -1):               # composite levels
         coarse = LeafNumbering(truncated(h, n))
         Ps.append(prolongation(fine, coarse, dirichlet, rank))
         mats.append(CompositePoisson(coarse, bounds).matrix_csr(rank))
         sizes.append(size(coarse))
         fine, h = coarse, truncated(h, n)
-    while parallel and fine.n > max_coarse_cells:         # the base, halved while possible
-        hc = coarsen_all(h)
-        if hc is None:
-            break
-        coarse = LeafNumbering(hc)
-        Ps.append(prolongation_general(fine, coarse, dirichlet, rank))
-        mats.append(CompositePoisson(coarse, bounds).matrix_csr(rank))
-        sizes.append(size(coarse))
-        h, fine = hc, coarse
+    h, fine = halve_whole_hierarchy(h, fine, lambda h: parallel)   # the base, halved while possible
     cells = tuple(int(c) for c in h.levels[0].cells)     # serial: uniform (semi-)coarsening of the base
     while not parallel and int(np.prod(cells)) > max_coarse_cells:
         nxt = coarsen_counts(cells)
