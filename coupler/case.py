@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import copy
 import difflib
-import importlib
 import math
 import re
 from dataclasses import dataclass, field
@@ -246,7 +245,7 @@ def _describe(error: jsonschema.ValidationError, reporter: _Reporter) -> CaseErr
                               + (f" (did you mean {hint[0]!r}?)" if hint else ""))
     if error.validator == "required":
         missing = error.message.split("'")[1] if "'" in error.message else error.message
-        return reporter.error(path + (missing,), f"required key is missing"
+        return reporter.error(path + (missing,), "required key is missing"
                               + (f" ({schema['properties'][missing].get('description')})"
                                  if missing in schema.get("properties", {}) else ""))
     if error.validator == "type":

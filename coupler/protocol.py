@@ -13,7 +13,6 @@
 from __future__ import annotations
 
 import os
-import pickle
 import time
 from dataclasses import dataclass
 

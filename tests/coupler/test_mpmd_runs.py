@@ -76,7 +76,7 @@ def explicit_growth_theory(dt):
     structure average-acceleration Newmark."""
     def step(s):
         x, v, a, x1, v1, u, u1 = s
-        xp, vp = 2 * x - x1, 2 * v - v1
+        vp = 2 * v - v1                 # predicted velocity: the added-mass fluid uses velocities only
         force = -M_A * (3 * vp - 4 * u + u1) / (2 * dt)
         x_pred = x + dt * v + 0.25 * dt * dt * a
         a_new = (force - K * x_pred) / (M + 0.25 * dt * dt * K)

@@ -4,7 +4,6 @@ against the exact Stokes solution at two resolutions."""
 from pathlib import Path
 
 import numpy as np
-import pytest
 
 from coupler.case import load_case
 from fluid_solver.navier_stokes.immersed import ImmersedNavierStokesParticipant, build

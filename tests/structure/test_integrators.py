@@ -1,5 +1,4 @@
 """Time integration: energy conservation, Rayleigh damping from the decay, agreement of the three schemes."""
-import copy
 import math
 from pathlib import Path
 
@@ -9,8 +8,7 @@ import yaml
 
 from beams import TUBE, cantilever
 from structure_solver.timoshenko.eigen import natural_modes
-from structure_solver.timoshenko.integrators import GeneralizedAlpha, ModalRKF45, Newmark
-from structure_solver.timoshenko.model import Beam
+from structure_solver.timoshenko.integrators import GeneralizedAlpha, Newmark
 
 L = 15 * TUBE.outer_diameter
 SPOOL = Path(__file__).resolve().parents[2] / "cases" / "spool_pluck.yaml"

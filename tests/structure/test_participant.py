@@ -6,7 +6,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import yaml
 
 from coupler.case import CaseError, load_case
 from coupler.solver_api import SolverContext

@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from beams import RIGID, TUBE, cantilever, straight_tube
+from beams import RIGID, TUBE, cantilever
 from structure_solver.timoshenko.errors import StructureInputError
 from structure_solver.timoshenko.model import Beam
 

@@ -104,7 +104,6 @@ class CompositePoisson:
         """(query row, unknown, weight): h * dp/dn = g - p_f for the fine cells fidx (m, 3) whose
         neighbour nb across side s of axis d lies on level l-1."""
         lv = self.leaves
-        m = fidx.shape[0]
         wf, wf2, wc = NORMAL_WEIGHTS
         rows, cols, vals = [], [], []
         r, c, v = lv.value_stencil(l, fidx)
