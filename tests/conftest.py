@@ -1,6 +1,7 @@
 """Shared helpers: run the real `fsi` command line, write small case files."""
 from __future__ import annotations
 
+import glob
 import os
 import subprocess
 import sys
@@ -12,6 +13,15 @@ import pytest
 REPO = Path(__file__).resolve().parents[1]
 PYTHON = sys.executable
 
+# One thread per process; PETSc's directory before any test imports petsc4py (the venv's .pth sets it too,
+# this keeps the tests runnable with the plain /usr/bin/python3 and PYTHONPATH=.).
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+if "PETSC_DIR" not in os.environ:
+    _dirs = sorted(glob.glob("/usr/lib/petscdir/petsc3.*/*-real"))
+    if _dirs:
+        os.environ["PETSC_DIR"] = _dirs[-1]
+
 
 def clean_env(extra=None) -> dict:
     """The environment for a child MPI job: Python's view of it. Once this test process has initialised MPI
@@ -21,6 +31,13 @@ def clean_env(extra=None) -> dict:
     env.update(extra or {})
     env["PYTHONPATH"] = str(REPO) + os.pathsep + env.get("PYTHONPATH", "")
     return env
+
+
+def mpirun_script(script: Path, n: int, *args, timeout=120) -> subprocess.CompletedProcess:
+    """`mpiexec -n N python SCRIPT ARGS` (a small parallel check), with the script's folder importable."""
+    cmd = ["mpiexec", "--allow-run-as-root", "--oversubscribe", "-n", str(n), PYTHON, str(script), *map(str, args)]
+    env = clean_env({"PYTHONPATH": str(Path(script).parent)})
+    return subprocess.run(cmd, check=True, env=env, timeout=timeout, capture_output=True)
 
 
 def run_fsi(*args, cwd=None, env=None, timeout=300) -> subprocess.CompletedProcess:

@@ -10,7 +10,6 @@ import sys
 import numpy as np
 from mpi4py import MPI
 
-import conftest  # noqa: F401  (PETSC_DIR)
 from fluid_solver.navier_stokes.amr.composite_poisson import CompositePoisson
 from fluid_solver.navier_stokes.amr.hierarchy import build_hierarchy
 from fluid_solver.navier_stokes.amr.leaves import LeafNumbering

@@ -1,14 +1,4 @@
-"""Fluid tests: PETSc needs PETSC_DIR on Debian before petsc4py is imported; one thread per process."""
-import glob
-import os
-
-os.environ.setdefault("OMP_NUM_THREADS", "1")
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-if "PETSC_DIR" not in os.environ:
-    _dirs = sorted(glob.glob("/usr/lib/petscdir/petsc3.*/*-real"))
-    if _dirs:
-        os.environ["PETSC_DIR"] = _dirs[0]
-
+"""Fluid tests share small case builders (fluid_cases.py)."""
 # the fluid tests share small case builders (fluid_cases.py); with --import-mode=importlib pytest does not
 # put test folders on sys.path, so add this one
 import sys as _sys

@@ -7,7 +7,6 @@ import sys
 from mpi4py import MPI
 import numpy as np
 
-import conftest  # noqa: F401  (PETSC_DIR)
 from fluid_cases import cavity_config
 from fluid_solver.navier_stokes import NavierStokesSolver
 

@@ -1,22 +1,18 @@
 """The same run on 1 and 2 fluid ranks agrees to solver tolerance (linear solves to rtol 1e-12)."""
-import os
 import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+
+from tests.conftest import mpirun_script
 
 HERE = Path(__file__).parent
 ROOT = HERE.parent.parent
 
 
 def mpirun(n, out, kind):
-    cmd = ["mpiexec", "--allow-run-as-root", "--oversubscribe", "-n", str(n), sys.executable,
-           str(HERE / "parallel_run.py"), str(out), kind]
-    env = dict(os.environ, PYTHONPATH=f"{ROOT}{os.pathsep}{HERE}", OMP_NUM_THREADS="1")
-    subprocess.run(cmd, check=True, env=env, timeout=120, capture_output=True)
+    mpirun_script(HERE / "parallel_run.py", n, out, kind)
     return np.load(out)
 
 
