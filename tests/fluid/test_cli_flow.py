@@ -1,8 +1,5 @@
 """Flow-only runs through the normal CLI (`structure: {solver: none}`): probes in history.h5, fields."""
-import os
 import shutil
-import subprocess
-import sys
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -11,16 +8,15 @@ import numpy as np
 import pytest
 
 from fluid_cases import GHIA
+from tests.conftest import run_fsi
 
 ROOT = Path(__file__).resolve().parents[2]
 pytestmark = [pytest.mark.mpi, pytest.mark.skipif(shutil.which("mpiexec") is None, reason="no mpiexec")]
 
 
 def fsi_run(case, out, *sets):
-    cmd = [sys.executable, "-m", "coupler.cli", "run", str(ROOT / "cases" / "verification" / case),
-           "--output", str(out)] + [a for s in sets for a in ("--set", s)]
-    env = dict(os.environ, PYTHONPATH=str(ROOT), OMP_NUM_THREADS="1")
-    proc = subprocess.run(cmd, env=env, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    proc = run_fsi("run", ROOT / "cases" / "verification" / case, "--output", out,
+                   *[a for s in sets for a in ("--set", s)])
     assert proc.returncode == 0, proc.stdout + proc.stderr
     return h5py.File(out / "history.h5", "r")
 
@@ -93,9 +89,7 @@ structure:
   initial_displacement: [0.01, 0, 0]
 output: {dir: results/osc_ns}
 """)
-    cmd = [sys.executable, "-m", "coupler.cli", "run", str(case), "--output", str(tmp_path / "out")]
-    env = dict(os.environ, PYTHONPATH=str(ROOT), OMP_NUM_THREADS="1")
-    proc = subprocess.run(cmd, env=env, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    proc = run_fsi("run", case, "--output", tmp_path / "out")
     assert proc.returncode == 0, proc.stdout + proc.stderr
     with h5py.File(tmp_path / "out" / "history.h5", "r") as h:
         assert h["time"].shape == (10,)
