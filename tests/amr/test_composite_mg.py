@@ -25,6 +25,23 @@ def test_prolongation_reproduces_linear_fields_and_constants():
     assert np.abs(P @ f(coarse.centres()) - f(fine.centres())).max() < 1e-13
 
 
+def solve_with_options(PETSc, ksp, options, b):
+    """Solve with `options` under a prefix of this KSP's own, removed again afterwards (PETSc's options
+    database is small and shared); returns (converged reason, iterations)."""
+    prefix = f"amrksp{id(ksp)}_"
+    ksp.setOptionsPrefix(prefix)
+    opts = PETSc.Options()
+    for k, v in options.items():
+        opts.setValue(prefix + k, v)
+    try:
+        ksp.setFromOptions()
+        ksp.solve(b, b.duplicate())
+    finally:
+        for k in options:
+            opts.delValue(prefix + k)
+    return ksp.getConvergedReason(), ksp.getIterationNumber()
+
+
 def krylov(h, spec, options):
     from fluid_solver.navier_stokes.linear_solvers import init_petsc
     PETSc = init_petsc()
@@ -35,21 +52,12 @@ def krylov(h, spec, options):
     pm = configure_pcmg(PETSc, ksp, mats, Ps, sizes)
     ns = PETSc.NullSpace().create(constant=True, comm=PETSc.COMM_WORLD)
     pm[0].setNullSpace(ns)
-    prefix = f"amrmg{id(ksp)}_"
-    ksp.setOptionsPrefix(prefix)
-    opts = PETSc.Options()
-    for k, v in options.items():
-        opts.setValue(prefix + k, v)
-    ksp.setFromOptions()
     x = lv.centres()
     b = pm[0].createVecLeft()
     b.setArray(lv.volumes() * 5 * np.pi ** 2 * np.cos(np.pi * x[:, 0]) * np.cos(2 * np.pi * x[:, 1]))
     ns.remove(b)
-    sol = b.duplicate()
-    ksp.solve(b, sol)
-    out = ksp.getConvergedReason(), ksp.getIterationNumber(), len(mats)
-    for k in options:
-        opts.delValue(prefix + k)
+    reason, its = solve_with_options(PETSc, ksp, options, b)
+    out = reason, its, len(mats)
     ksp.destroy()
     for A in pm:
         A.destroy()
@@ -124,19 +132,10 @@ def krylov_pipe(PETSc, h, bounds, options, mode):
     lv = LeafNumbering(h)
     ksp = PETSc.KSP().create(comm=PETSc.COMM_WORLD)
     pm = configure_pcmg(PETSc, ksp, mats, Ps, sizes)
-    prefix = f"amrpipe{id(ksp)}_"
-    ksp.setOptionsPrefix(prefix)
-    opts = PETSc.Options()
-    for k, v in options.items():
-        opts.setValue(prefix + k, v)
-    ksp.setFromOptions()
     x = lv.centres()
     b = pm[0].createVecLeft()
     b.setArray(lv.volumes() * np.sin(np.pi * x[:, 0] / 4) * np.cos(np.pi * x[:, 1]))
-    sol = b.duplicate()
-    ksp.solve(b, sol)
-    out = ksp.getConvergedReason(), ksp.getIterationNumber(), [m.shape[0] for m in mats]
-    for k in options:
-        opts.delValue(prefix + k)
+    reason, its = solve_with_options(PETSc, ksp, options, b)
+    out = reason, its, [m.shape[0] for m in mats]
     ksp.destroy()
     return out
