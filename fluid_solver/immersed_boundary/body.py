@@ -17,7 +17,7 @@ from .grid import StaggeredBox
 from .kernels import get_kernel
 from .kinematics import surface_motion, surface_normals
 from .loads import immersed_boundary_loads, internal_fluid_inertia, internal_fluid_inertia_from_acceleration
-from .operators import BoxOperators
+from .operators import BoxOperators, remap_faces
 
 
 class ImmersedBody:
@@ -46,6 +46,9 @@ class ImmersedBody:
         self.operators: BoxOperators | None = None
         self.operator_builds = 0
         self.last_result: ForcingResult | None = None
+        # optional (to_unknown, n) per component: the solver's own face numbering (operators.remap_faces),
+        # e.g. the finest level of a refined grid; set it again (and operators = None) after a regrid
+        self.face_map = None
 
     def _inside_domain(self, positions: np.ndarray) -> np.ndarray:
         """(m,) 1.0 for points inside the domain along non-periodic axes, else 0.0 (they cannot be forced)."""
@@ -66,6 +69,8 @@ class ImmersedBody:
         if self.operators is None or not np.array_equal(positions, self.positions):
             self.positions = positions
             self.operators = BoxOperators.build(self.box, positions, self.surface.area, self.kernel, self.layout)
+            if self.face_map is not None:
+                self.operators = remap_faces(self.operators, self.face_map)
             self.inside = self._inside_domain(positions)
             self.operator_builds += 1
 

@@ -206,3 +206,27 @@ class BoxOperators:
     def spread(self, point_values: np.ndarray) -> list[np.ndarray]:
         """Face arrays (f_u, f_v, f_w) of the Eulerian density of the Lagrangian quantity (m, 3)."""
         return [(self.S[d] @ point_values[:, d]).reshape(self.shapes[d]) for d in range(3)]
+
+
+def remap_faces(operators: BoxOperators, face_maps) -> BoxOperators:
+    """The operators in another face numbering: face_maps[d] = (to_unknown, n_unknowns) where
+    to_unknown(raveled face indices of the box's layout) gives the solver's local unknown number, or -1 for
+    faces it does not hold (another rank's, or not on this grid level). A refined Navier-Stokes grid passes
+    its finest-level face unknowns here: the kernel support of every point lies on that level by the
+    tagging rule, so only other ranks' faces are dropped. J_d keeps the mapped columns, S_d is rebuilt as
+    J_d^T diag(dV_L) / dV, and the face arrays become flat vectors of n_unknowns."""
+    scale = operators.lagrangian_volume / operators.box.cell_volume
+    J, S, shapes = [], [], []
+    for d in range(3):
+        to_unknown, n = face_maps[d]
+        Jd = operators.J[d].tocoo()
+        col = to_unknown(Jd.col.astype(np.int64))
+        keep = col >= 0
+        Jn = sp.csr_matrix((Jd.data[keep], (Jd.row[keep], col[keep])), shape=(Jd.shape[0], n))
+        spread = Jn.T.tocsr()
+        spread.data *= scale[spread.indices]
+        J.append(Jn)
+        S.append(spread)
+        shapes.append((n,))
+    return BoxOperators(operators.box, operators.kernel, operators.positions, operators.lagrangian_volume,
+                        tuple(J), tuple(S), operators.active, tuple(shapes))

@@ -60,6 +60,9 @@ def check(case) -> None:
     _ns_check(case)
     fluid = case["fluid"]
     inlet = fluid.get("inlet_profile")
+    if inlet is not None and (fluid.get("refinement") or {}).get("levels", 0) > 0:
+        raise CaseInputError("inlet_profile is implemented on uniform grids only (refinement.levels: 0)",
+                             ("fluid", "inlet_profile"))
     if inlet is not None:
         face = (fluid.get("boundaries") or {}).get("x_min", "wall")
         velocity = face.get("velocity") if isinstance(face, dict) and face.get("type") == "inflow" else None
@@ -127,10 +130,13 @@ class ImmersedNavierStokesParticipant(NavierStokesParticipant):
         s = self.solver
         self.n_nodes = interface.n_nodes
         self.interface = interface
-        box = box_of_layout(s.x0, s.dx, s.layout)
+        box = s.immersed_box() if self.refined else box_of_layout(s.x0, s.dx, s.layout)
         self.body = body_for_case(self.config, interface, box, self.case_dir, comm=s.mpi, layout="owned")
         s.body_forcing = self._forcing_hook
         self._kin_now = np.array(kinematics, dtype=np.float64).reshape(-1, 12)
+        if self.refined:                       # refine around the body before the first step
+            s.half_support = self.body.kernel.half_support
+            self._regrid(self._kin_now)
         self.body.move(self._kin_now)
         if s.rank == 0:
             log.info("navier_stokes: immersed body of %d Lagrangian points on %d beam nodes (%s, N_f = %d, %s)",
@@ -145,13 +151,12 @@ class ImmersedNavierStokesParticipant(NavierStokesParticipant):
         the viscous solve instead (plain direct forcing) lets the step's diffusion cross the body
         unconstrained: an O(nu dt / h^2) splitting error, measured as C_a +46 % at D/h = 32, 50 steps per
         period (docs/fsi.md)."""
-        shapes = [tuple(int(n) for n in solver.layout.owned_face_box(d)[1]) for d in range(3)]
+        shapes = [solver.face_shape(d) for d in range(3)]
         arrays = [np.asarray(u_star[d].getArray(readonly=True)).reshape(shapes[d]).copy() for d in range(3)]
         frozen = [np.asarray(solver.dir_mask[d], dtype=bool).reshape(shapes[d]) for d in range(3)]
         update = None
         if self.body is not None and self.viscous_forcing == "implicit" and solver.nu > 0.0:
-            # TODO(NS engineer): a public accessor for the predictor's Helmholtz KSPs
-            helmholtz = solver._helmholtz_solvers(a0)
+            helmholtz = solver.helmholtz_solvers(a0)
             rhs = [v.duplicate() for v in u_star]
             out = [v.duplicate() for v in u_star]
 
@@ -217,7 +222,25 @@ class ImmersedNavierStokesParticipant(NavierStokesParticipant):
                 target = (4.0 * u_max * (yy - y0) * (y1 - yy) / (y1 - y0) ** 2)[zone]
             arrays[d][zone] = target
 
+    def _regrid(self, kinematics) -> bool:
+        """Refine around the body at `kinematics` (n, 12); on a new hierarchy, point the body's operators at
+        the new finest-level faces (rebuilt on its next move)."""
+        from ..immersed_boundary.kinematics import surface_motion
+        positions, _ = surface_motion(self.body.surface, self.interface, kinematics)
+        changed = self.solver.regrid(positions) or self.body.face_map is None
+        if changed:
+            self.body.box = self.solver.immersed_box()      # the finest level (its spacing: dV_L = dA_L h)
+            self.body.face_map = self.solver.immersed_face_map()
+            self.body.operators = None
+        return changed
+
     def begin_step(self, t: float, dt: float) -> None:
+        # regrid only here, between steps: a coupling iteration stays a pure function of the saved state
+        s = self.solver
+        if (self.refined and self.body is not None and s.steps > 0
+                and s.steps % s.refinement.regrid_interval == 0):
+            if self._regrid(self._kin_now):
+                self.body.move(self._kin_now)
         super().begin_step(t, dt)
         self._kin_trial = None
 
@@ -261,6 +284,9 @@ class ImmersedNavierStokesParticipant(NavierStokesParticipant):
 
     def restart(self, arrays: dict[str, np.ndarray]) -> None:
         super().restart(arrays)
+        if self.body is not None and self.refined:
+            self.body.face_map = self.solver.immersed_face_map()
+            self.body.operators = None
         if self.body is not None:
             self._kin_now = np.array(arrays["ib_kin_now"])
             self._kin_prev = np.array(arrays["ib_kin_prev"]) if "ib_kin_prev" in arrays else None

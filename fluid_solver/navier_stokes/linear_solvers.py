@@ -66,12 +66,16 @@ def parse_options(text: str) -> list[tuple[str, str]]:
 class KrylovSolver:
     """A KSP with a prefix, options from the case, and per-solve statistics."""
 
-    def __init__(self, PETSc, comm, name: str, options: str | None, nullspace: bool = False):
+    def __init__(self, PETSc, comm, name: str, options: str | None, nullspace: bool = False,
+                 defaults: str | None = None):
+        """defaults: options replacing DEFAULT_OPTIONS[name] (e.g. the composite grid's nonsymmetric
+        operators need GMRES); the case's `options` override either."""
         self.PETSc = PETSc
         self.name = name
         self.prefix = f"ns{next(_instances)}_{name}_"
         # defaults first, case options override; kept until set_operator has configured the KSP
-        self.options = dict(parse_options(DEFAULT_OPTIONS.get(name, "")) + parse_options(options or ""))
+        base = DEFAULT_OPTIONS.get(name, "") if defaults is None else defaults
+        self.options = dict(parse_options(base) + parse_options(options or ""))
         self.ksp = PETSc.KSP().create(comm=comm)
         self.ksp.setOptionsPrefix(self.prefix)
         self.nullspace = PETSc.NullSpace().create(constant=True, comm=comm) if nullspace else None

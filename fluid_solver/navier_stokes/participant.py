@@ -18,17 +18,23 @@ log = logging.getLogger(__name__)
 
 class NavierStokesParticipant(FluidSolver):
     def __init__(self, config: dict, comm=None, results_dir=None, fields_interval: int = 0):
-        from .solver import NavierStokesSolver
+        from .solver import make_solver
 
-        self.solver = NavierStokesSolver(config, comm=comm)
+        self.solver = make_solver(config, comm=comm)
+        self.refined = getattr(self.solver, "supports_refinement", False)
         self.fields_interval = int(fields_interval)
         self.writer = None
         if results_dir is not None and self.fields_interval > 0 and self.solver.rank == 0:
             from pathlib import Path
 
-            from .fields import FieldWriter
-            self.writer = FieldWriter(Path(results_dir) / "fluid", self.solver.x0, self.solver.dx,
-                                      self.solver.layout.cells)
+            if self.refined:
+                from .amr.output import AMRFieldWriter
+                s = self.solver
+                self.writer = AMRFieldWriter(Path(results_dir) / "fluid", s.hierarchy, s.leaves, s.mac)
+            else:
+                from .fields import FieldWriter
+                self.writer = FieldWriter(Path(results_dir) / "fluid", self.solver.x0, self.solver.dx,
+                                          self.solver.layout.cells)
         self.n_nodes = 0
         self.dt = None
         self._saved = None
@@ -74,11 +80,17 @@ class NavierStokesParticipant(FluidSolver):
         if status == "completed" and self.fields_interval > 0 and s.steps % self.fields_interval != 0:
             self._write_fields()
         its = np.asarray(self._pressure_iterations, dtype=float)
+        if self.refined:
+            grid = s.cell_counts()
+            grid["regrids"] = s.regrids
+        else:
+            n = int(np.prod(s.layout.cells))
+            grid = {"levels": 0, "cells": n, "cells_uniform_equivalent": n}
         return {"fluid_solver": {
-            "steps": s.steps, "cells": int(np.prod(s.layout.cells)), "ranks": s.size,
+            "steps": s.steps, "cells": grid["cells"], "ranks": s.size,
             "pressure_iterations_mean": float(its.mean()) if its.size else 0.0,
             "time_s": {k: round(v, 3) for k, v in s.timers.items()},
-        }}
+        }, **grid}              # summary.json: fluid {levels, cells, cells_uniform_equivalent, ...}
 
     # -- checkpoint / restart (this rank's part) --------------------------------------------------------
     def checkpoint(self) -> dict[str, np.ndarray]:
@@ -91,12 +103,16 @@ class NavierStokesParticipant(FluidSolver):
                 out.update({f"{key}{d}": s[key][d] for d in range(3)})
         if s["dt_prev"] is not None:
             out["dt_prev"] = np.array(s["dt_prev"])
+        if self.refined and self.solver._points is not None:
+            out["amr_points"] = self.solver._points      # the hierarchy is rebuilt from them (deterministic)
         return out
 
     def restart(self, arrays: dict[str, np.ndarray]) -> None:
         def triple(key):
             return [np.array(arrays[f"{key}{d}"]) for d in range(3)] if f"{key}0" in arrays else None
 
+        if self.refined and "amr_points" in arrays:
+            self.solver.regrid(np.array(arrays["amr_points"]))
         self.solver.set_state({
             "u": triple("u"), "p": np.array(arrays["p"]), "phi": np.array(arrays["phi"]),
             "u_prev": triple("u_prev"), "N_prev": triple("N_prev"),
@@ -108,6 +124,16 @@ class NavierStokesParticipant(FluidSolver):
     # -- fields ------------------------------------------------------------------------------------------
     def _write_fields(self) -> None:
         if self.fields_interval <= 0:
+            return
+        if self.refined:
+            s = self.solver
+            gathered = s.gather_leaf_fields()      # collective
+            if self.writer is not None and gathered is not None:
+                from .amr.output import vorticity_magnitude
+                velocity, pressure = gathered
+                self.writer.set_grid(s.hierarchy, s.leaves, s.mac)
+                self.writer.write(s.t, s.steps, {"velocity": velocity, "pressure": pressure,
+                                                 "vorticity_magnitude": vorticity_magnitude(s.leaves, velocity)})
             return
         gathered = self.solver.gather_fields()    # collective
         if self.writer is not None and gathered is not None:

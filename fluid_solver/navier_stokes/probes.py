@@ -63,10 +63,13 @@ class Probes:
         self.mats = []
         if not self.names:
             return
-        lay, PETSc = solver.layout, solver.PETSc
+        lay, PETSc = getattr(solver, "layout", None), solver.PETSc
         n_rows = len(self.names) if solver.rank == 0 else 0
         for d in (0, 1, 2, None):
-            csr = interpolation_csr(self.points, solver.x0, solver.dx, lay.cells, lay.periodic, d)
+            if hasattr(solver, "probe_matrix"):         # refined grid: the finest level holding each probe
+                csr = solver.probe_matrix(self.points, d)
+            else:
+                csr = interpolation_csr(self.points, solver.x0, solver.dx, lay.cells, lay.periodic, d)
             if solver.rank != 0:
                 csr = csr[:0]
             vec = solver.u[d] if d is not None else solver.p

@@ -3,6 +3,8 @@
 The common keys (solver, ranks, density [kg/m3], viscosity [Pa s]) are added by the coupler.
 """
 
+from .amr.regrid import REFINEMENT_PROPERTIES as _REFINEMENT
+
 VECTOR3 = {"type": "array", "items": {"type": "number"}, "minItems": 3, "maxItems": 3}
 
 _FACE = {
@@ -37,11 +39,9 @@ _BASE = {
         },
         "refinement": {
             "type": "object", "additionalProperties": False, "default": {"levels": 0},
-            "description": "levels of refinement (ratio 2) above the base grid; only 0 (uniform) is implemented",
-            "properties": {"levels": {"type": "integer", "minimum": 0, "default": 0,
-                                      "description": "levels above the base grid (0 = uniform)"},
-                           "buffer_cells": {"type": "integer", "minimum": 0, "default": 4,
-                                            "description": "cells of refined buffer around the body"}},
+            "description": "structured AMR: levels of refinement (ratio 2, no time subcycling) around the immersed "
+                           "surface and the static regions; regridded every regrid_interval steps (docs/amr.md)",
+            "properties": _REFINEMENT,
         },
         "advection": {"enum": ["barton", "van_leer", "minmod", "superbee", "central"], "default": "barton",
                       "description": "reconstruction of the advected velocity: barton (monotone, default), "
@@ -133,9 +133,15 @@ def check(case) -> None:
             if (f if isinstance(f, str) else f["type"]) == "inflow" and (isinstance(f, str) or "velocity" not in f):
                 raise CaseInputError("inflow needs a velocity: {type: inflow, velocity: [u, v, w]}",
                                      ("fluid", "boundaries", name))
-    if fluid.get("refinement", {}).get("levels", 0) != 0:
-        raise CaseInputError("mesh refinement is not implemented yet: use refinement: {levels: 0}",
-                             ("fluid", "refinement", "levels"))
+    refinement = fluid.get("refinement", {})
+    if refinement.get("levels", 0) > 0:
+        for i, region in enumerate(refinement.get("regions", [])):
+            if any(not (l <= a < b <= u) for l, a, b, u in zip(lower, region["lower"], region["upper"], upper)):
+                raise CaseInputError(f"refinement region {region['lower']} .. {region['upper']} must be a non-empty "
+                                     f"box inside the domain", ("fluid", "refinement", "regions", i))
+        if not refinement.get("regions") and fluid.get("immersed_boundary") is None:
+            raise CaseInputError("refinement.levels > 0 refines around the immersed surface or static regions: "
+                                 "give fluid.immersed_boundary or refinement.regions", ("fluid", "refinement", "levels"))
     if fluid["base_cells"][0] < fluid.get("ranks", 1):
         raise CaseInputError(f"{fluid['base_cells'][0]} cells along x cannot be shared by {fluid['ranks']} ranks",
                              ("fluid", "ranks"))

@@ -59,6 +59,8 @@ def _config_defaults(config: dict) -> dict:
 class NavierStokesSolver:
     """The fluid core. `comm` is the fluid group's mpi4py communicator (None: serial / PETSc's world)."""
 
+    supports_refinement = False         # the uniform grid; amr_solver.AMRNavierStokesSolver refines
+
     def __init__(self, config: dict, comm=None, body_forcing=None, momentum_source=None):
         """config: the fluid section (keys of schema.py, SI units). body_forcing(solver, u_star, dt, a0):
         optional hook called after the viscous predictor with the three PETSc Vecs of u* [m/s] (owned faces),
@@ -70,9 +72,8 @@ class NavierStokesSolver:
         cfg = _config_defaults(config)
         self.config = cfg
         levels = int(cfg["refinement"].get("levels", 0))
-        if levels != 0:
-            raise NotImplementedError("refinement levels > 0 are not implemented yet (issue: mesh refinement); "
-                                      "use refinement: {levels: 0}")
+        if levels != 0 and not self.supports_refinement:
+            raise ValueError("refinement levels > 0 need AMRNavierStokesSolver (navier_stokes.make_solver)")
         if cfg["advection"] not in SCHEMES:
             raise ValueError(f"advection: unknown scheme {cfg['advection']!r} (one of {SCHEMES})")
         if cfg["projection"] not in ("incremental", "non_incremental"):
@@ -87,13 +88,6 @@ class NavierStokesSolver:
         self.rho = float(cfg["density"])                  # kg/m^3
         self.nu = float(cfg["viscosity"]) / self.rho      # m^2/s
         self.bounds = Boundaries(cfg["boundaries"])
-        self.grid = Hierarchy.uniform(cfg["domain"]["lower"], cfg["domain"]["upper"], cfg["base_cells"], self.size)
-        self.x0, self.dx = self.grid.x0, self.grid.base.dx
-        cells = self.grid.base.domain_cells
-        bounds_x = slab_bounds(cells[0], self.size)
-        self.layout = lay = Layout(cells, self.bounds.periodic, (bounds_x[self.rank], bounds_x[self.rank + 1]),
-                                   self.size, self.rank)
-        self.patch = self.grid.base.patches[self.rank]
         self.scheme = cfg["advection"]
         self.body_forcing = body_forcing
         self.momentum_source = momentum_source
@@ -104,6 +98,45 @@ class NavierStokesSolver:
             if np.any(g != 0.0):
                 self.momentum_source = lambda solver, t, g=g: g
 
+        self._build_discretisation()
+        self._helmholtz = {}                 # a0 -> list of 3 KrylovSolver
+        self._helmholtz_used = {}            # a0 -> last step that used it
+
+        # --- state ----------------------------------------------------------------------------------
+        self.u = [self.G[d].createVecLeft() for d in range(3)]     # m/s on the faces of component d
+        self.p = self.G[0].createVecRight()                         # kinematic pressure, m^2/s^2
+        self.phi = self.p.duplicate()
+        self._rhs_p = self.p.duplicate()
+        self._div = self.p.duplicate()
+        self._ustar = [v.duplicate() for v in self.u]
+        self._rhs_u = [v.duplicate() for v in self.u]
+        self._tmp_f = [v.duplicate() for v in self.u]
+        self.u_prev = None        # numpy, owned faces, u^{n-1}
+        self.N_prev = None        # numpy, owned faces, N(u^{n-1})
+        self.dt_prev = None
+        self.t = 0.0
+        self.steps = 0
+        self.last_info: dict = {}
+        self._cfl_warned = False
+        # wall time per phase [s]; *_solve are the PETSc KSP solves inside diffusion / pressure
+        self.timers = {"advection": 0.0, "diffusion": 0.0, "forcing": 0.0, "pressure": 0.0,
+                       "velocity_solve": 0.0, "pressure_solve": 0.0, "total": 0.0}
+        self._after_state_allocated()
+        self._set_initial_condition(cfg["initial_condition"])
+        from .probes import Probes
+        self.probes = Probes(self, cfg["probes"])
+
+    # -- the discretisation (the AMR solver overrides these) -----------------------------------------------
+    def _build_discretisation(self) -> None:
+        """Grid, layout, operators G, D, L (+ boundary vectors) and the pressure KSP of the uniform grid."""
+        cfg, PETSc = self.config, self.PETSc
+        self.grid = Hierarchy.uniform(cfg["domain"]["lower"], cfg["domain"]["upper"], cfg["base_cells"], self.size)
+        self.x0, self.dx = self.grid.x0, self.grid.base.dx
+        cells = self.grid.base.domain_cells
+        bounds_x = slab_bounds(cells[0], self.size)
+        self.layout = lay = Layout(cells, self.bounds.periodic, (bounds_x[self.rank], bounds_x[self.rank + 1]),
+                                   self.size, self.rank)
+        self.patch = self.grid.base.patches[self.rank]
         # --- operators (assembled once) ---------------------------------------------------------------
         nc_own, nc_all = lay.n_owned_cells(), lay.n_cells
         self.G, self.D, self.L, self.L_bc, self.dir_mask, self.dir_val = [], [], [], [], [], []
@@ -127,6 +160,7 @@ class NavierStokesSolver:
             A = DG if A is None else (A.axpy(1.0, DG) or A)
         A.scale(-1.0)
         self.poisson = A
+        self.D_proj = self.D          # uniform volumes: the per-volume divergence has a constant left null space
         opts = cfg["linear_solvers"]
         self.pressure_ksp = KrylovSolver(PETSc, self.comm, "pressure", opts.get("pressure"),
                                          nullspace=self.bounds.pressure_has_null_space)
@@ -148,32 +182,19 @@ class NavierStokesSolver:
                 self.pressure_ksp.options["pc_type"] = "gamg"
                 interps = coarse_ops = None
         self.pressure_ksp.set_operator(A, interps, coarse_ops)
-        self._helmholtz = {}                 # a0 -> list of 3 KrylovSolver
-        self._helmholtz_used = {}            # a0 -> last step that used it
 
-        # --- state ----------------------------------------------------------------------------------
-        self.u = [self.G[d].createVecLeft() for d in range(3)]     # m/s on the faces of component d
-        self.p = self.G[0].createVecRight()                         # kinematic pressure, m^2/s^2
-        self.phi = self.p.duplicate()
-        self._rhs_p = self.p.duplicate()
-        self._div = self.p.duplicate()
-        self._ustar = [v.duplicate() for v in self.u]
-        self._rhs_u = [v.duplicate() for v in self.u]
-        self._tmp_f = [v.duplicate() for v in self.u]
-        self.u_prev = None        # numpy, owned faces, u^{n-1}
-        self.N_prev = None        # numpy, owned faces, N(u^{n-1})
-        self.dt_prev = None
-        self.t = 0.0
-        self.steps = 0
-        self.last_info: dict = {}
-        self._cfl_warned = False
-        # wall time per phase [s]; *_solve are the PETSc KSP solves inside diffusion / pressure
-        self.timers = {"advection": 0.0, "diffusion": 0.0, "forcing": 0.0, "pressure": 0.0,
-                       "velocity_solve": 0.0, "pressure_solve": 0.0, "total": 0.0}
-        self.exchange = GhostExchange(PETSc, lay, self.bounds, self.u)
-        self._set_initial_condition(cfg["initial_condition"])
-        from .probes import Probes
-        self.probes = Probes(self, cfg["probes"])
+    def _after_state_allocated(self) -> None:
+        self.exchange = GhostExchange(self.PETSc, self.layout, self.bounds, self.u)
+
+    def _explicit_state(self):
+        """What the explicit terms read: the padded patch arrays."""
+        return self.padded_velocity()
+
+    def advection(self, state) -> list:
+        """N(u^n) [m/s^2] on the owned faces of each component (flat arrays)."""
+        nc = self.layout.patch_cells
+        return [advection_term(state, d, nc, self.dx, GHOSTS, self.scheme)[self.owned_slice(d)].ravel()
+                for d in range(3)]
 
     # -- ghost exchange (exchange.py) ------------------------------------------------------------------
     def padded_velocity(self, vecs=None) -> list[np.ndarray]:
@@ -186,6 +207,10 @@ class NavierStokesSolver:
         return tuple(slice(0, n) for n in shape)
 
     # -- views for the immersed-boundary library ----------------------------------------------------------
+    def face_shape(self, d: int) -> tuple:
+        """Shape of this rank's face array of component d (owned face box; flat on a refined grid)."""
+        return tuple(int(n) for n in self.layout.owned_face_box(d)[1])
+
     def owned_face_box(self, d: int):
         """(lo, shape) of this rank's faces of component d in global face indices: face (i, j, k) sits at
         x0 + (i, j + 1/2, k + 1/2) dx for d = 0 (and likewise). On a periodic axis d the last face (= face 0)
@@ -300,8 +325,8 @@ class NavierStokesSolver:
         t_start = _time.perf_counter()
         dt = float(dt)
         t0 = _time.perf_counter()
-        padded = self.padded_velocity()
-        limits = self.stability_limits(padded)
+        state = self._explicit_state()
+        limits = self.stability_limits(state)
         cfl = dt / limits["dt_cfl"]
         if self.steps == 0:
             log.info("fluid: dt %.4g s; advective limit (CFL 1) %.4g s, explicit-diffusion limit %.4g s "
@@ -327,9 +352,7 @@ class NavierStokesSolver:
         incremental = self.config["projection"] == "incremental"
 
         # explicit advection of u^n
-        nc = self.layout.patch_cells
-        N_now = [advection_term(padded, d, nc, self.dx, GHOSTS, self.scheme)[self.owned_slice(d)].ravel()
-                 for d in range(3)]
+        N_now = self.advection(state)
         t1 = _time.perf_counter()
         self.timers["advection"] += t1 - t0
 
@@ -366,7 +389,7 @@ class NavierStokesSolver:
         # projection
         self._rhs_p.set(0.0)
         for d in range(3):
-            self.D[d].multAdd(self._ustar[d], self._rhs_p, self._rhs_p)
+            self.D_proj[d].multAdd(self._ustar[d], self._rhs_p, self._rhs_p)
         self._rhs_p.scale(-a0)
         if not incremental:
             self.phi.copy(self.p)
@@ -452,6 +475,16 @@ class NavierStokesSolver:
         for solvers in self._helmholtz.values():
             for k in solvers:
                 k.destroy()
+
+
+def make_solver(config: dict, comm=None, body_forcing=None, momentum_source=None, points=None):
+    """The uniform solver, or the AMR one when `refinement.levels` > 0 (points: (N, 3) [m] to refine
+    around, e.g. the immersed surface)."""
+    if int((config.get("refinement") or {}).get("levels", 0)) > 0:
+        from .amr_solver import AMRNavierStokesSolver
+        return AMRNavierStokesSolver(config, comm=comm, body_forcing=body_forcing,
+                                     momentum_source=momentum_source, points=points)
+    return NavierStokesSolver(config, comm=comm, body_forcing=body_forcing, momentum_source=momentum_source)
 
 
 def _mpi_max():

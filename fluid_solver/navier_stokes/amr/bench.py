@@ -19,12 +19,14 @@ import numpy as np
 from ..boundary import Boundaries
 from ..linear_solvers import init_petsc, parse_options
 from .composite_mac import CompositeMAC
+from .composite_mg import DEFAULT_PRESSURE_OPTIONS
 from .composite_poisson import CompositePoisson
 from .hierarchy import build_hierarchy
 from .leaves import LeafNumbering
 from .tagging import surface_tags
 
 MG_SOLVERS = {   # composite geometric multigrid (composite_mg.py), coarsest level LU
+    "gmres+composite mg (DEFAULT_PRESSURE_OPTIONS)": " ".join(f"-{k} {v}" for k, v in DEFAULT_PRESSURE_OPTIONS.items()),
     "gmres+composite mg": "-ksp_type gmres -mg_levels_ksp_type chebyshev -mg_levels_pc_type jacobi "
                           "-mg_coarse_pc_type lu",
     "bcgs+composite mg": "-ksp_type bcgs -mg_levels_ksp_type chebyshev -mg_levels_pc_type jacobi "
@@ -89,6 +91,34 @@ def uniform_reference(n_unknowns):
     return out
 
 
+PIPE_LOWER, PIPE_UPPER = np.zeros(3), np.array([4.0, 2.0, 1.0])
+PIPE_BOUNDARIES = {"x_min": "outflow", "x_max": "outflow", "z_min": "periodic", "z_max": "periodic"}
+
+
+def pipe_points(base, n_levels):
+    """Surface points (N, 3) [m] of the cylinder (diameter 0.2 m, axis y = 1, z = 0.5, x in [0.5, 3.5))
+    at the finest spacing of `base` refined `n_levels` times."""
+    base = np.asarray(base)
+    hf = (PIPE_UPPER - PIPE_LOWER)[0] / base[0] / 2 ** n_levels
+    X, T = np.meshgrid(np.arange(0.5, 3.5, hf), np.arange(0, 2 * np.pi, hf / 0.1), indexing="ij")
+    return np.stack([X.ravel(), 1.0 + 0.1 * np.cos(T.ravel()), 0.5 + 0.1 * np.sin(T.ravel())], axis=1)
+
+
+def pipe_hierarchy(base=(64, 32, 16), n_levels=2, timings=None):
+    """(AMRHierarchy, Boundaries, points) of the pipe-like body: tags (kernel support 1.5 + buffer 2),
+    Berger-Rigoutsos at efficiency 0.7, z periodic. `timings` (a dict) receives the phase times [s]."""
+    t = {} if timings is None else timings
+    base = np.asarray(base)
+    pts = pipe_points(base, n_levels)
+    t0 = time.perf_counter()
+    tags = surface_tags(pts, PIPE_LOWER, (PIPE_UPPER - PIPE_LOWER) / base, base, n_levels, 1.5, 2)
+    t["tagging"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    h = build_hierarchy(PIPE_LOWER, PIPE_UPPER, base, tags, efficiency=0.7, periodic=(False, False, True))
+    t["clustering+nesting"] = time.perf_counter() - t0
+    return h, Boundaries(PIPE_BOUNDARIES), pts
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--base", type=int, nargs=3, default=[64, 32, 16])
@@ -96,21 +126,11 @@ def main(argv=None):
     args = ap.parse_args(argv)
     PETSc = init_petsc()
     base = np.array(args.base)
-    lower, upper = np.zeros(3), np.array([4.0, 2.0, 1.0])
-    hf = (upper - lower)[0] / base[0] / 2 ** args.levels
-    X, T = np.meshgrid(np.arange(0.5, 3.5, hf), np.arange(0, 2 * np.pi, hf / 0.1), indexing="ij")
-    pts = np.stack([X.ravel(), 1.0 + 0.1 * np.cos(T.ravel()), 0.5 + 0.1 * np.sin(T.ravel())], axis=1)
     t = {}
-    t0 = time.perf_counter()
-    tags = surface_tags(pts, lower, (upper - lower) / base, base, args.levels, 1.5, 2)
-    t["tagging"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    h = build_hierarchy(lower, upper, base, tags, efficiency=0.7, periodic=(False, False, True))
-    t["clustering+nesting"] = time.perf_counter() - t0
+    h, cp_bounds, pts = pipe_hierarchy(base, args.levels, t)
     t0 = time.perf_counter()
     lv = LeafNumbering(h)
     t["numbering"] = time.perf_counter() - t0
-    cp_bounds = Boundaries({"x_min": "outflow", "x_max": "outflow", "z_min": "periodic", "z_max": "periodic"})
     cp = CompositePoisson(lv, cp_bounds)
     t0 = time.perf_counter()
     A_csr = cp.matrix_csr()
@@ -147,9 +167,11 @@ def main(argv=None):
           f"{time.perf_counter() - t0:.2f} s")
     for name, opts in MG_SOLVERS.items():
         ksp = PETSc.KSP().create()
+        prefix = "".join(c if c.isalnum() else "_" for c in name) + "_"
+        ksp.setOptionsPrefix(prefix)      # before configure_pcmg, else the smoothers miss their options
         t0 = time.perf_counter()
         pm = configure_pcmg(PETSc, ksp, mats, Ps, sizes)
-        ksp, setup = _ksp(PETSc, pm[0], opts, name.replace("+", "_").replace(" ", "_") + "_", ksp)
+        ksp, setup = _ksp(PETSc, pm[0], opts, prefix, ksp)
         setup += time.perf_counter() - t0
         ts, its, reason = _timed_solve(ksp, b)
         us = ts / lv.n * 1e6

@@ -30,6 +30,23 @@ from .composite_poisson import CompositePoisson
 from .hierarchy import AMRHierarchy
 from .leaves import LeafNumbering
 
+# Recommended PETSc options (name -> value, no leading dash) for the pressure KSP of levels > 0, with the
+# PCMG of `levels` + `configure_pcmg`. GMRES because the composite operator is nonsymmetric; one symmetric
+# SOR sweep (Richardson) before and after the coarse correction on every level; LU on the coarsest level
+# (with a constant null space, i.e. no outflow face, use "svd", or "redundant" + "mg_coarse_redundant_pc_type":
+# "svd" in parallel, as linear_solvers.py does). Measured on the pipe-like body (benchmarks/pressure_solve.py
+# --amr, docs/amr.md): 8-9 GMRES iterations and 1.5-1.8x the per-unknown time of PETSc CG + PCMG on a
+# DMDA, against 10 iterations and ~1.8-2.3x for Chebyshev(2)/Jacobi. Set the KSP's options prefix before
+# calling configure_pcmg (PCMG names its smoothers with the prefix it has when the levels are created).
+DEFAULT_PRESSURE_OPTIONS = {
+    "ksp_type": "gmres",
+    "ksp_norm_type": "unpreconditioned",
+    "mg_levels_ksp_type": "richardson",
+    "mg_levels_pc_type": "sor",
+    "mg_levels_ksp_max_it": "1",
+    "mg_coarse_pc_type": "lu",
+}
+
 
 def truncated(h: AMRHierarchy, n_levels: int) -> AMRHierarchy:
     return AMRHierarchy(h.x0, h.x1, h.periodic, h.levels[:n_levels], h.nesting_width, h.n_ranks)
@@ -103,11 +120,37 @@ def coarsen_all(h: AMRHierarchy) -> AMRHierarchy | None:
     return new
 
 
-def prolongation_general(fine: LeafNumbering, coarse: LeafNumbering, dirichlet, rank=None) -> sp.csr_matrix:
+_DIAGONAL = np.array([[0, 0, 0], [1, 1, 1]], dtype=np.int64)
+
+
+def pair_value_stencil(lv: LeafNumbering, level: int, idx):
+    """As LeafNumbering.value_stencil, but a covered cell is the mean of two opposite children, (0,0,0) and
+    (1,1,1), recursively: still exact for linear fields (their midpoint is the parent's centre) and rows
+    sum to 1, with 2 instead of 8 entries per covered cell."""
+    idx = np.asarray(idx, dtype=np.int64).reshape(-1, 3)
+    num = lv.lookup(level, idx)
+    leaf = num >= 0
+    rows, cols, w = [np.nonzero(leaf)[0]], [num[leaf]], [np.ones(int(leaf.sum()))]
+    missing = np.nonzero(~leaf)[0]
+    if missing.size:
+        if level + 1 >= lv.h.n_levels:
+            raise ValueError(f"cells {idx[missing[:3]].tolist()} are not on level {level}")
+        kids = (2 * idx[missing][:, None, :] + _DIAGONAL[None]).reshape(-1, 3)
+        r, c, wk = pair_value_stencil(lv, level + 1, kids)
+        rows.append(missing[r // 2]); cols.append(c); w.append(wk / 2.0)
+    return np.concatenate(rows), np.concatenate(cols), np.concatenate(w)
+
+
+def prolongation_general(fine: LeafNumbering, coarse: LeafNumbering, dirichlet, rank=None,
+                         covered: str = "mean") -> sp.csr_matrix:
     """(fine.n x coarse.n) trilinear interpolation from any coarser composite grid of the same domain:
     each fine leaf takes the 8 cells around its centre on the finest coarse level that holds all 8
-    (covered coarse cells via value_stencil, i.e. the mean of their children; mirror images outside the
-    domain)."""
+    (mirror images outside the domain). A covered coarse cell in that stencil is the mean of its 8
+    children (covered="mean", value_stencil) or of 2 opposite children (covered="pair",
+    pair_value_stencil: fewer nonzeros, equally exact for linear fields)."""
+    if covered not in ("mean", "pair"):
+        raise ValueError(f"covered must be 'mean' or 'pair', not {covered!r}")
+    stencil_of = coarse.value_stencil if covered == "mean" else (lambda j, c: pair_value_stencil(coarse, j, c))
     R, C, V = [], [], []
     x_all = fine.centres()
     start, stop = _row_block(fine, rank)
@@ -132,7 +175,7 @@ def prolongation_general(fine: LeafNumbering, coarse: LeafNumbering, dirichlet, 
         rows = pending[here]
         for o, (cells, sign) in zip(corners, stencil):
             w = np.prod(np.where(o == 1, t[here], 1 - t[here]), axis=1)
-            r, c, v = coarse.value_stencil(j, cells[here])
+            r, c, v = stencil_of(j, cells[here])
             R.append(rows[r]); C.append(c); V.append(w[r] * sign[here][r] * v)
         pending = pending[~here]
     if pending.size:
@@ -143,7 +186,8 @@ def prolongation_general(fine: LeafNumbering, coarse: LeafNumbering, dirichlet, 
     return P
 
 
-def levels(h: AMRHierarchy, bounds, max_coarse_cells: int = 512, mode: str = "all", rank: int | None = None):
+def levels(h: AMRHierarchy, bounds, max_coarse_cells: int = 512, mode: str = "all", rank: int | None = None,
+           covered: str = "pair"):
     """(operators -M, prolongations P_k (level k+1 <- level k), sizes (n_local, n_global)), finest first.
 
     mode 'all': coarsen the whole hierarchy while the base can be halved (each MG level ~8x smaller),
@@ -170,7 +214,7 @@ def levels(h: AMRHierarchy, bounds, max_coarse_cells: int = 512, mode: str = "al
             if hc is None:
                 break
             coarse = LeafNumbering(hc)
-            Ps.append(prolongation_general(fine, coarse, dirichlet, rank))
+            Ps.append(prolongation_general(fine, coarse, dirichlet, rank, covered))
             mats.append(CompositePoisson(coarse, bounds).matrix_csr(rank))
             sizes.append(size(coarse))
             h, fine = hc, coarse
@@ -198,12 +242,17 @@ def levels(h: AMRHierarchy, bounds, max_coarse_cells: int = 512, mode: str = "al
         mats.append(CompositePoisson(LeafNumbering(hc), bounds).matrix_csr())
         sizes.append((int(np.prod(nxt)),) * 2)
         cells = nxt
+    for M in mats + Ps:              # no explicit zeros (trilinear weights 0, cancelled mirror terms)
+        M.eliminate_zeros()
     return mats, Ps, sizes
 
 
 def configure_pcmg(PETSc, ksp, mats, Ps, sizes=None, comm=None):
     """Put the levels into ksp's PC as PCMG (rediscretised operators, no Galerkin products). sizes:
-    (n_local, n_global) per level, from `levels` (default: serial)."""
+    (n_local, n_global) per level, from `levels` (default: serial). Set ksp's options prefix *before*
+    this call: PCMG names its level smoothers with the prefix the PC has when the levels are created,
+    so `-<prefix>mg_levels_*` options given under a prefix set afterwards are silently ignored.
+    Recommended options: DEFAULT_PRESSURE_OPTIONS."""
     from ..operators import petsc_matrix
     comm = PETSc.COMM_WORLD if comm is None else comm
     sizes = [(A.shape[0], A.shape[0]) for A in mats] if sizes is None else sizes

@@ -26,6 +26,13 @@ REFINEMENT_PROPERTIES = {
                             "description": "also refine where |vorticity| exceeds this, 1/s (null: surface only)"},
     "max_box_size": {"type": ["integer", "null"], "minimum": 4, "default": None,
                      "description": "longest side of a box, cells of the level being clustered (null: no limit)"},
+    "regions": {"type": "array", "default": [],
+                "description": "static boxes refined to the finest level (besides the body), m",
+                "items": {"type": "object", "additionalProperties": False, "required": ["lower", "upper"],
+                          "properties": {"lower": {"type": "array", "items": {"type": "number"}, "minItems": 3,
+                                                   "maxItems": 3, "description": "lower corner, m"},
+                                         "upper": {"type": "array", "items": {"type": "number"}, "minItems": 3,
+                                                   "maxItems": 3, "description": "upper corner, m"}}}},
     "min_box_size": {"type": "integer", "minimum": 1, "default": 2,
                      "description": "Berger-Rigoutsos never cuts a box into sides shorter than this, cells of "
                                     "the level being clustered (fewer, larger boxes: less ghost overhead)"},
@@ -41,6 +48,7 @@ class RefinementConfig:
     vorticity_threshold: float | None = None
     max_box_size: int | None = None
     min_box_size: int = 2
+    regions: tuple = ()
 
     @classmethod
     def from_case(cls, section: dict | None) -> "RefinementConfig":
@@ -49,6 +57,7 @@ class RefinementConfig:
         if unknown:
             raise ValueError(f"refinement: unknown key(s) {sorted(unknown)}; keys are {sorted(REFINEMENT_PROPERTIES)}")
         cfg = cls(**{k: section.get(k, spec["default"]) for k, spec in REFINEMENT_PROPERTIES.items()})
+        cfg = cls(**{**cfg.__dict__, "regions": tuple(dict(r) for r in cfg.regions)})
         if cfg.levels < 0 or not 0 < cfg.efficiency <= 1 or cfg.buffer_cells < 0 or cfg.regrid_interval < 1:
             raise ValueError(f"refinement: invalid values {cfg}")
         return cfg

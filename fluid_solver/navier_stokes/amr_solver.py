@@ -1,0 +1,535 @@
+"""Navier-Stokes on a structured AMR hierarchy: the composite-grid version of `NavierStokesSolver`.
+
+Same time step as the uniform solver (solver.py: SBDF2, implicit viscous predictor, incremental projection),
+on the composite grid of `amr/` (docs/amr.md):
+
+* unknowns: pressure on the leaf cells (LeafNumbering), face velocities per component (CompositeMAC; at a
+  coarse-fine interface the fine faces are the unknowns, the coarse face is their mean);
+* projection: G from CompositeMAC, the flux-form divergence D_flux (sum of outward A u), Poisson
+  -sum_d D_flux,d G_d (= -M of CompositePoisson), so u - G phi / a0 is discretely divergence-free on the
+  composite grid; preconditioner: the composite multigrid (amr/composite_mg.py) under GMRES (M is not
+  symmetric);
+* viscous predictor and advection: per-level stencils whose neighbours come from
+  amr/composite_faces.FaceValues (coarse-fine ghosts by cubic/quadratic interpolation, covered faces by
+  restriction); the Barton/TVD face reconstruction is the uniform solver's, vectorised over all faces of
+  all levels at once (advection.face_value);
+* one dt for all levels (no subcycling, as IBAMR and incflo);
+* `regrid(points)`: a new hierarchy around the Lagrangian points (and the case's static `regions`), the
+  state moved by the conservative cell transfer and the divergence-preserving face transfer
+  (amr/transfer.py), a projection if the divergence grew, and every operator and KSP rebuilt: only then.
+
+Each rank owns the boxes `balance` gave it (cell-count balanced); vectors and matrices are distributed by
+that ownership (rank-major numbering), so results do not depend on the rank count beyond solver tolerance.
+"""
+from __future__ import annotations
+
+import logging
+from types import SimpleNamespace
+
+import numpy as np
+import scipy.sparse as sp
+
+from .advection import face_value
+from .amr import boxes as bx
+from .amr.composite_faces import SELF_OFFSETS, FaceValues, cross_offsets
+from .amr.composite_mac import CompositeMAC
+from .amr.composite_poisson import CompositePoisson
+from .amr.hierarchy import AMRHierarchy, build_hierarchy
+from .amr.leaves import LeafNumbering
+from .amr.regrid import RefinementConfig
+from .amr.tagging import merge_tags, surface_tags
+from .linear_solvers import KrylovSolver
+from .operators import petsc_matrix
+from .solver import NavierStokesSolver, _mpi_max
+
+log = logging.getLogger(__name__)
+
+#: composite operators are nonsymmetric (coarse-fine ghosts): right-preconditioned GMRES, so the residual
+#: norm is the unpreconditioned one as in the uniform solver
+PRESSURE_DEFAULTS = ("-ksp_type gmres -ksp_pc_side right -pc_type mg -mg_levels_ksp_type chebyshev "
+                     "-mg_levels_pc_type jacobi -ksp_rtol 1e-10 -ksp_norm_type unpreconditioned")
+VELOCITY_DEFAULTS = "-ksp_type gmres -ksp_pc_side right -pc_type jacobi -ksp_rtol 1e-10 -ksp_atol 1e-12"
+
+
+def region_tags(regions, x0, base_dx, base_cells, levels: int) -> list:
+    """Tags per level (l < levels) of the cells whose centres lie in the static `regions`
+    [{lower: [m, m, m], upper: [m, m, m]}]."""
+    out = []
+    for l in range(levels):
+        dx = np.asarray(base_dx) / 2 ** l
+        n = np.asarray(base_cells) * 2 ** l
+        parts = [np.zeros((0, 3), dtype=np.int64)]
+        for r in regions or []:
+            lo = np.ceil((np.asarray(r["lower"], float) - x0) / dx - 0.5).astype(np.int64)
+            hi = np.floor((np.asarray(r["upper"], float) - x0) / dx - 0.5).astype(np.int64)
+            lo, hi = np.maximum(lo, 0), np.minimum(hi, n - 1)
+            if np.all(hi >= lo):
+                parts.append(bx.cells_of(np.array([lo, hi])[None]))
+        out.append(merge_tags(*parts))
+    return out
+
+
+class AMRNavierStokesSolver(NavierStokesSolver):
+    """`NavierStokesSolver` on a refined hierarchy. points: (N, 3) Lagrangian points [m] to refine around
+    (None: only the static `refinement.regions`); `regrid(points)` moves the refinement later."""
+
+    supports_refinement = True
+
+    def __init__(self, config: dict, comm=None, body_forcing=None, momentum_source=None, points=None):
+        self._points = None if points is None else np.asarray(points, dtype=float).reshape(-1, 3)
+        self.half_support = 1.5          # IB kernel half-width in finest cells (roma3); set by the IB
+        self.regrids = 0
+        super().__init__(config, comm=comm, body_forcing=body_forcing, momentum_source=momentum_source)
+
+    # -- hierarchy ---------------------------------------------------------------------------------------
+    def _make_hierarchy(self):
+        cfg = self.config
+        ref = self.refinement
+        lower = np.asarray(cfg["domain"]["lower"], float)
+        upper = np.asarray(cfg["domain"]["upper"], float)
+        base = np.asarray(cfg["base_cells"], dtype=np.int64)
+        base_dx = (upper - lower) / base
+        periodic = tuple(self.bounds.periodic)
+        tags = region_tags(ref.regions, lower, base_dx, base, ref.levels)
+        if self._points is not None and self._points.size:
+            near = surface_tags(self._points, lower, base_dx, base, ref.levels, self.half_support,
+                                ref.buffer_cells, periodic=periodic)
+            tags = [merge_tags(a, b) for a, b in zip(tags, near)]
+        if ref.levels == 0 or not any(t.shape[0] for t in tags):
+            h = AMRHierarchy.from_boxes(lower, upper, base, [], periodic, n_ranks=self.size)
+        else:
+            h = build_hierarchy(lower, upper, base, tags, ref.efficiency, periodic, self.size,
+                                max_box_size=ref.max_box_size, min_box_size=ref.min_box_size)
+        return h
+
+    def _build_discretisation(self) -> None:
+        cfg = self.config
+        self.refinement = RefinementConfig.from_case(cfg["refinement"])
+        lower = np.asarray(cfg["domain"]["lower"], float)
+        upper = np.asarray(cfg["domain"]["upper"], float)
+        self.x0 = lower
+        self.grid = SimpleNamespace(x0=lower, x1=upper)
+        self.hierarchy = self._make_hierarchy()
+        self.dx = self.hierarchy.levels[0].dx           # base spacing [m]
+        self._assemble()
+
+    def _rank_arg(self):
+        return self.rank if self.size > 1 else None
+
+    def _assemble(self) -> None:
+        """Every operator and KSP of the current hierarchy (start-up and after each regrid)."""
+        PETSc, comm, r = self.PETSc, self.comm, self._rank_arg()
+        h = self.hierarchy
+        self.leaves = lv = LeafNumbering(h)
+        self.cp = CompositePoisson(lv, self.bounds)
+        self.mac = mac = CompositeMAC(self.cp)
+        self.face_values = fv = FaceValues(mac, self.bounds)
+        c_lo, c_hi = (int(x) for x in lv.rank_ranges[self.rank])
+        self.cell_range = (c_lo, c_hi)
+        nc_own, nc_all = c_hi - c_lo, lv.n
+        self.volumes = lv.volumes()[c_lo:c_hi]
+        dxs = np.stack([lev.dx for lev in h.levels])
+        self.face_range = [mac.face_range(d, self.rank) for d in range(3)]
+        self.G, self.D, self.D_proj, self.L, self.L_bc, self.dir_mask, self.dir_val = [], [], [], [], [], [], []
+        self._adv, self._cell_avg, self.face_dx = [], [], []
+        for d in range(3):
+            f_lo, f_hi = self.face_range[d]
+            nf_own, nf_all = f_hi - f_lo, mac.n_faces(d)
+            fsz, csz = (nf_own, nf_all), (nc_own, nc_all)
+            self.G.append(petsc_matrix(PETSc, comm, mac.gradient_csr(d, r if r is not None else 0), fsz, csz))
+            Dflux = mac.divergence_flux_csr(d, r if r is not None else 0)
+            self.D_proj.append(petsc_matrix(PETSc, comm, Dflux, csz, fsz))
+            self.D.append(petsc_matrix(PETSc, comm, sp.diags(1.0 / self.volumes) @ Dflux, csz, fsz))
+            Lcsr, b = fv.laplacian(d, r)
+            self.L.append(petsc_matrix(PETSc, comm, Lcsr, fsz, fsz))
+            self.L_bc.append(b)
+            level = mac.faces[d]["level"][f_lo:f_hi]
+            self.face_dx.append(dxs[level])
+            mask = mac.prescribed_faces(d)[f_lo:f_hi]
+            values = np.zeros(nf_own)
+            idx = mac.faces[d]["idx"][f_lo:f_hi]
+            if not self.bounds.periodic[d]:
+                top = h.levels[0].cells[d] * 2 ** level
+                for side, at in ((0, idx[:, d] == 0), (1, idx[:, d] == top)):
+                    kind, val = self.bounds.bc[d][side].component(d, d)
+                    if kind == "dirichlet":
+                        values[at] = val
+            self.dir_mask.append(mask)
+            self.dir_val.append(values)
+            # advection: u_d at the 12 offsets, and u_e (e != d) at 4 offsets each
+            blocks = {}
+            for c in range(3):
+                offs = SELF_OFFSETS if c == d else cross_offsets(d, c)
+                W, k = fv.neighbour_matrix(d, c, offs, r)
+                n_c = mac.n_faces(c)
+                lo_c, hi_c = self.face_range[c]
+                M = petsc_matrix(PETSc, comm, W, (len(offs) * nf_own, len(offs) * nf_all), (hi_c - lo_c, n_c))
+                blocks[c] = (M, k.reshape(len(offs), nf_own), M.createVecLeft())
+            self._adv.append(blocks)
+            A, k = fv.cell_average(d, r)
+            M = petsc_matrix(PETSc, comm, A, csz, fsz)
+            self._cell_avg.append((M, k, M.createVecLeft()))
+        self.cell_dx = np.repeat(dxs[lv.box_level], bx.volume(lv.boxes), axis=0)[c_lo:c_hi]
+        A = None
+        for d in range(3):
+            DG = self.D_proj[d].matMult(self.G[d])
+            A = DG if A is None else (A.axpy(1.0, DG) or A)
+        A.scale(-1.0)
+        self.poisson = A
+        self._setup_pressure_ksp(A)
+
+    def _setup_pressure_ksp(self, A) -> None:
+        PETSc, comm = self.PETSc, self.comm
+        opts = self.config["linear_solvers"]
+        self.pressure_ksp = KrylovSolver(PETSc, comm, "pressure", opts.get("pressure"),
+                                         nullspace=self.bounds.pressure_has_null_space, defaults=PRESSURE_DEFAULTS)
+        interps = coarse = None
+        if self.pressure_ksp.wants_geometric_multigrid:
+            from .amr.composite_mg import levels
+            mats, Ps, sizes = levels(self.hierarchy, self.bounds, rank=self._rank_arg())
+            if len(mats) < 2:
+                self.pressure_ksp.options["pc_type"] = "gamg"
+            else:
+                interps = [petsc_matrix(PETSc, comm, P, sizes[i], sizes[i + 1]) for i, P in enumerate(Ps)]
+                coarse = [petsc_matrix(PETSc, comm, M, n, n) for M, n in zip(mats[1:], sizes[1:])]
+                self.pressure_ksp.options.setdefault("pc_mg_galerkin", "none")
+        self.pressure_ksp.set_operator(A, interps, coarse)
+
+    def _helmholtz_solvers(self, a0: float):
+        # the composite Helmholtz operators are nonsymmetric: GMRES unless the case says otherwise
+        saved = self.config["linear_solvers"].get("velocity")
+        from . import linear_solvers
+        old = linear_solvers.DEFAULT_OPTIONS["velocity"]
+        linear_solvers.DEFAULT_OPTIONS["velocity"] = VELOCITY_DEFAULTS
+        try:
+            return super()._helmholtz_solvers(a0)
+        finally:
+            linear_solvers.DEFAULT_OPTIONS["velocity"] = old
+            del saved
+
+    def _after_state_allocated(self) -> None:
+        self.exchange = None
+
+    # -- explicit terms ----------------------------------------------------------------------------------
+    def _explicit_state(self):
+        return [self.u[d].getArray(readonly=True).copy() for d in range(3)]
+
+    def _gathered(self, d: int, c: int):
+        M, k, out = self._adv[d][c]
+        M.mult(self.u[c], out)
+        return out.getArray(readonly=True).reshape(k.shape) + k
+
+    def advection(self, state) -> list:
+        """N_d = -div(u_d u) on every face unknown of every level: the uniform solver's fluxes, with the
+        neighbours from FaceValues (see module docstring)."""
+        N = []
+        for d in range(3):
+            ud = state[d]
+            Y = self._gathered(d, d)
+            Nd = np.zeros_like(ud)
+            for e in range(3):
+                m2, m1, p1, p2 = Y[4 * e: 4 * e + 4]
+                if e == d:
+                    vel_p, vel_m = 0.5 * (ud + p1), 0.5 * (m1 + ud)
+                else:
+                    Z = self._gathered(d, e)
+                    vel_p, vel_m = 0.5 * (Z[0] + Z[1]), 0.5 * (Z[2] + Z[3])
+                flux_p = vel_p * face_value(m1, ud, p1, p2, vel_p, self.scheme)
+                flux_m = vel_m * face_value(m2, m1, ud, p1, vel_m, self.scheme)
+                Nd -= (flux_p - flux_m) / self.face_dx[d][:, e]
+            N.append(Nd)
+        return N
+
+    def cell_velocity(self) -> np.ndarray:
+        """(owned leaf cells, 3) cell-centred velocity [m/s]."""
+        out = []
+        for d in range(3):
+            M, k, vec = self._cell_avg[d]
+            M.mult(self.u[d], vec)
+            out.append(vec.getArray(readonly=True) + k)
+        return np.stack(out, axis=1)
+
+    def stability_limits(self, state=None) -> dict:
+        rate = np.sum(np.abs(self.cell_velocity()) / self.cell_dx, axis=1)
+        inv = float(self.mpi.allreduce(float(rate.max(initial=0.0)), op=_mpi_max()))
+        dt_cfl = np.inf if inv == 0.0 else 1.0 / inv
+        finest = self.hierarchy.levels[-1].dx
+        dt_diff = np.inf if self.nu == 0 else 1.0 / (2.0 * self.nu * float(np.sum(1.0 / finest ** 2)))
+        return {"dt_cfl": dt_cfl, "dt_diffusion": dt_diff}
+
+    # -- coordinates, initial conditions, diagnostics ----------------------------------------------------
+    def face_shape(self, d: int) -> tuple:
+        return (self.face_range[d][1] - self.face_range[d][0],)
+
+    def face_coordinates(self, d: int):
+        """(x, y, z) [m] of the owned face unknowns of component d (flat arrays)."""
+        lo, hi = self.face_range[d]
+        xyz = self.mac.face_centres(d)[lo:hi]
+        return xyz[:, 0], xyz[:, 1], xyz[:, 2]
+
+    def face_array(self, vec, d: int) -> np.ndarray:
+        return vec.getArray()
+
+    def cell_centres(self) -> np.ndarray:
+        lo, hi = self.cell_range
+        return self.leaves.centres()[lo:hi]
+
+    def taylor_green(self, t: float, U: float, k: float):
+        decay = np.exp(-2.0 * self.nu * k * k * t)
+        x, y, _ = self.face_coordinates(0)
+        u = -U * np.cos(k * (x - self.x0[0])) * np.sin(k * (y - self.x0[1])) * decay
+        x, y, _ = self.face_coordinates(1)
+        v = U * np.sin(k * (x - self.x0[0])) * np.cos(k * (y - self.x0[1])) * decay
+        c = self.cell_centres()
+        p = -0.25 * U * U * (np.cos(2 * k * (c[:, 0] - self.x0[0])) + np.cos(2 * k * (c[:, 1] - self.x0[1]))) * decay ** 2
+        return [u, v, np.zeros(self.face_shape(2)[0])], p
+
+    def _set_initial_condition(self, ic: dict):
+        kind = ic.get("type", "rest")
+        nc = self.cell_range[1] - self.cell_range[0]
+        self.tg = None
+        if kind == "rest":
+            vel, p = [np.zeros(self.face_shape(d)[0]) for d in range(3)], np.zeros(nc)
+        elif kind == "uniform":
+            U = np.asarray(ic.get("velocity", [0.0, 0.0, 0.0]), dtype=float)
+            vel, p = [np.full(self.face_shape(d)[0], U[d]) for d in range(3)], np.zeros(nc)
+        elif kind == "taylor_green":
+            U = float(ic.get("amplitude", 1.0))
+            k = float(ic.get("wavenumber", 2.0 * np.pi / (self.grid.x1[0] - self.x0[0])))
+            vel, p = self.taylor_green(0.0, U, k)
+            self.tg = (U, k)
+        else:
+            raise ValueError(f"initial_condition.type {kind!r}: one of rest, uniform, taylor_green")
+        for d in range(3):
+            arr = vel[d].copy()
+            arr[self.dir_mask[d]] = self.dir_val[d][self.dir_mask[d]]
+            self.u[d].setArray(arr)
+        self.p.setArray(p if self.config["projection"] == "incremental" else np.zeros_like(p))
+
+    def kinetic_energy(self) -> float:
+        """0.5 rho sum_faces u^2 V_f [J] (V_f = the cell volume of the face's level)."""
+        local = sum(float(np.sum(self.u[d].getArray(readonly=True) ** 2 * np.prod(self.face_dx[d], axis=1)))
+                    for d in range(3))
+        from mpi4py import MPI
+        return 0.5 * self.rho * float(self.mpi.allreduce(local, op=MPI.SUM))
+
+    def cell_counts(self) -> dict:
+        """{levels, cells (leaf cells), cells_per_level, cells_uniform_equivalent (at the finest spacing)}."""
+        h = self.hierarchy
+        finest = h.levels[-1].cells
+        return {"levels": h.n_levels - 1, "cells": int(self.leaves.n), "cells_per_level": h.cell_counts(),
+                "cells_uniform_equivalent": int(np.prod(finest)), "boxes_per_level": [int(l.boxes.shape[0]) for l in h.levels]}
+
+    def padded_velocity(self, vecs=None):
+        raise NotImplementedError("padded patch arrays exist on the uniform grid only")
+
+    # -- the immersed boundary on the finest level ----------------------------------------------------------
+    def immersed_box(self):
+        """The finest level's whole index space as one `StaggeredBox` (never allocated: the IB operators are
+        remapped onto the finest face unknowns by `immersed_face_map`)."""
+        from ..immersed_boundary.grid import StaggeredBox
+        lev = self.hierarchy.levels[-1]
+        return StaggeredBox(self.x0, lev.dx, [0, 0, 0], lev.cells - 1, lev.cells, self.bounds.periodic)
+
+    def immersed_face_map(self):
+        """Per component (to_unknown, n_owned) for immersed_boundary.operators.remap_faces: raveled face
+        index of the finest level (owned-face layout of `immersed_box`) -> this rank's face unknown or -1."""
+        l = self.hierarchy.n_levels - 1
+        maps = []
+        for d in range(3):
+            counts = self.mac._counts(l, d)
+            lo, hi = self.face_range[d]
+
+            def to_unknown(raveled, d=d, counts=counts, lo=lo, hi=hi):
+                idx = np.stack(np.unravel_index(raveled, tuple(int(c) for c in counts)), axis=1)
+                num = self.mac.lookup(l, d, idx)
+                return np.where((num >= lo) & (num < hi), num - lo, -1)
+            maps.append((to_unknown, hi - lo))
+        return maps
+
+    # -- probes ------------------------------------------------------------------------------------------
+    def probe_matrix(self, points: np.ndarray, d) -> sp.csr_matrix:
+        """(points x unknowns) interpolation of component d (None: pressure) on the finest level holding
+        each point: trilinear over that level's values (FaceValues for faces; leaf/covered/parent value
+        for cells)."""
+        from .probes import interpolation_csr
+        h = self.hierarchy
+        rows = []
+        n_cols = self.mac.n_faces(d) if d is not None else self.leaves.n
+        out = sp.lil_matrix((points.shape[0], n_cols))
+        for i, x in enumerate(points):
+            level = 0
+            for l in range(h.n_levels - 1, -1, -1):
+                cell = np.floor((x - self.x0) / h.levels[l].dx).astype(np.int64)
+                cell = np.clip(cell, 0, h.levels[l].cells - 1)
+                if self.leaves.in_level(l, cell[None])[0]:
+                    level = l
+                    break
+            lev = h.levels[level]
+            row = interpolation_csr(x[None], self.x0, lev.dx, tuple(int(c) for c in lev.cells), self.bounds.periodic, d)
+            counts = list(lev.cells)
+            if d is not None and not self.bounds.periodic[d]:
+                counts[d] += 1
+            cols = row.indices
+            idx = np.stack(np.unravel_index(cols, counts), axis=1)
+            if d is not None:
+                W, _ = self.face_values.matrix(level, d, idx)
+            else:
+                W = self._cell_value_matrix(level, idx)
+            rows.append(sp.csr_matrix(row.data[None]) @ W)
+            out[i] = rows[-1]
+        return out.tocsr()
+
+    def _cell_value_matrix(self, l: int, idx) -> sp.csr_matrix:
+        lv = self.leaves
+        inside = lv.in_level(l, idx)
+        R, C, W = [], [], []
+        if inside.any():
+            r, c, w = lv.value_stencil(l, idx[inside])
+            R.append(np.nonzero(inside)[0][r]); C.append(c); W.append(w)
+        if (~inside).any():
+            sub = self._cell_value_matrix(l - 1, idx[~inside] // 2).tocoo()
+            R.append(np.nonzero(~inside)[0][sub.row]); C.append(sub.col); W.append(sub.data)
+        return sp.csr_matrix((np.concatenate(W), (np.concatenate(R), np.concatenate(C))), shape=(idx.shape[0], lv.n))
+
+    # -- regridding --------------------------------------------------------------------------------------
+    def _all(self, vec_or_array, owned_sizes=None) -> np.ndarray:
+        """The whole (all ranks) vector from this rank's part (rank-major numbering)."""
+        a = np.asarray(vec_or_array.getArray(readonly=True) if hasattr(vec_or_array, "getArray") else vec_or_array)
+        if self.size == 1:
+            return np.array(a, dtype=float)
+        return np.concatenate(self.mpi.allgather(np.array(a, dtype=float)))
+
+    def regrid(self, points=None) -> bool:
+        """Rebuild the hierarchy around `points` (N, 3) [m] (None: keep the current points); move the state;
+        rebuild operators and KSPs. Returns False (and changes nothing) when the boxes come out the same."""
+        from .amr.transfer import cell_transfer, face_offsets, face_transfer
+        if points is not None:
+            self._points = np.asarray(points, dtype=float).reshape(-1, 3)
+        new_h = self._make_hierarchy()
+        old_h = self.hierarchy
+        if (new_h.n_levels == old_h.n_levels and all(
+                a.boxes.shape == b.boxes.shape and np.array_equal(a.boxes, b.boxes) and np.array_equal(a.ranks, b.ranks)
+                for a, b in zip(new_h.levels, old_h.levels))):
+            return False
+        old_mac, old_leaves = self.mac, self.leaves
+        new_leaves = LeafNumbering(new_h)
+        new_mac = CompositeMAC(CompositePoisson(new_leaves, self.bounds))
+        Tf = face_transfer(old_mac, new_mac)
+        Tc = cell_transfer(old_leaves, new_leaves)
+        off_new = face_offsets(new_mac)
+
+        def faces(arrays):
+            full = np.concatenate([self._all(a) for a in arrays])
+            moved = Tf @ full
+            out = []
+            for d in range(3):
+                lo, hi = new_mac.face_range(d, self.rank)
+                out.append(moved[off_new[d] + lo: off_new[d] + hi].copy())
+            return out
+
+        lo_c, hi_c = (int(x) for x in new_leaves.rank_ranges[self.rank])
+
+        def cells(array):
+            return (Tc @ self._all(array))[lo_c:hi_c].copy()
+
+        div_before = self.max_divergence()
+        state = self.get_state()
+        new_state = dict(state)
+        new_state["u"] = faces(state["u"])
+        new_state["p"] = cells(state["p"])
+        new_state["phi"] = cells(state["phi"])
+        for key in ("u_prev", "N_prev"):
+            if state[key] is not None:
+                new_state[key] = faces(state[key])
+        self._destroy_operators()
+        self.hierarchy = new_h
+        self._assemble()
+        self._reallocate_state()
+        self.set_state(new_state)
+        for d in range(3):                       # the boundary values exactly (prescribed faces)
+            a = self.u[d].getArray()
+            a[self.dir_mask[d]] = self.dir_val[d][self.dir_mask[d]]
+        div_after = self.max_divergence()
+        projected = False
+        if div_after > max(10.0 * div_before, 1e-12 * self._velocity_scale()):
+            self.project_velocity()
+            projected = True
+        from .probes import Probes
+        self.probes = Probes(self, self.config["probes"])
+        self.regrids += 1
+        self.last_regrid = {"divergence_before": div_before, "divergence_transferred": div_after,
+                            "projected": projected, "divergence_after": self.max_divergence(),
+                            **self.cell_counts()}
+        if self.rank == 0:
+            log.info("fluid regrid %d at step %d: %d leaf cells (%s per level), divergence %.2e -> %.2e%s",
+                     self.regrids, self.steps, self.leaves.n, self.hierarchy.cell_counts(), div_before, div_after,
+                     " (projected)" if projected else "")
+        return True
+
+    def _velocity_scale(self) -> float:
+        umax = max(self.u[d].norm(self.PETSc.NormType.INFINITY) for d in range(3))
+        return max(float(umax) / float(np.min(self.hierarchy.levels[-1].dx)), 1e-300)
+
+    def project_velocity(self) -> int:
+        """Remove the composite divergence of u (a pure projection: p unchanged); returns iterations."""
+        rhs = self.p.duplicate()
+        phi = self.p.duplicate()
+        rhs.set(0.0)
+        for d in range(3):
+            self.D_proj[d].multAdd(self.u[d], rhs, rhs)
+        rhs.scale(-1.0)
+        its = self.pressure_ksp.solve(rhs, phi)
+        tmp = [v.duplicate() for v in self.u]
+        for d in range(3):
+            self.G[d].mult(phi, tmp[d])
+            self.u[d].axpy(-1.0, tmp[d])
+            tmp[d].destroy()
+        rhs.destroy(); phi.destroy()
+        return its
+
+    def _reallocate_state(self) -> None:
+        for v in list(self.u) + [self.p, self.phi, self._rhs_p, self._div] + self._ustar + self._rhs_u + self._tmp_f:
+            v.destroy()
+        self.u = [self.G[d].createVecLeft() for d in range(3)]
+        self.p = self.G[0].createVecRight()
+        self.phi = self.p.duplicate()
+        self._rhs_p = self.p.duplicate()
+        self._div = self.p.duplicate()
+        self._ustar = [v.duplicate() for v in self.u]
+        self._rhs_u = [v.duplicate() for v in self.u]
+        self._tmp_f = [v.duplicate() for v in self.u]
+
+    def _destroy_operators(self) -> None:
+        self.pressure_ksp.destroy()
+        for solvers in self._helmholtz.values():
+            for k in solvers:
+                k.matrix.destroy()
+                k.destroy()
+        self._helmholtz.clear()
+        self._helmholtz_used.clear()
+        for mats in (self.G, self.D, self.D_proj, self.L):
+            for m in mats:
+                m.destroy()
+        for blocks in self._adv:
+            for M, _, v in blocks.values():
+                M.destroy(); v.destroy()
+        for M, _, v in self._cell_avg:
+            M.destroy(); v.destroy()
+        self.poisson.destroy()
+
+    # -- output ------------------------------------------------------------------------------------------
+    def gather_fields(self):
+        raise NotImplementedError("use gather_leaf_fields on a refined grid")
+
+    def gather_leaf_fields(self):
+        """(cell velocity (leaves, 3) [m/s], pressure (leaves,) [Pa]) of all leaf cells on rank 0 (None elsewhere)."""
+        vel = self.cell_velocity()
+        p = self.p.getArray(readonly=True).copy()
+        if self.size > 1:
+            vel_all = self.mpi.gather(vel, root=0)
+            p_all = self.mpi.gather(p, root=0)
+            if self.rank != 0:
+                return None
+            vel, p = np.concatenate(vel_all), np.concatenate(p_all)
+        return vel, self.rho * p

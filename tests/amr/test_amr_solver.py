@@ -1,0 +1,181 @@
+"""The composite-grid Navier-Stokes solver (amr_solver.py) and its face operators (amr/composite_faces.py)."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from fluid_solver.navier_stokes.amr.composite_faces import FaceValues
+from fluid_solver.navier_stokes.amr.composite_mac import CompositeMAC
+from fluid_solver.navier_stokes.amr.composite_poisson import CompositePoisson
+from fluid_solver.navier_stokes.amr.hierarchy import AMRHierarchy
+from fluid_solver.navier_stokes.amr.leaves import LeafNumbering
+from fluid_solver.navier_stokes.amr_solver import AMRNavierStokesSolver
+from fluid_solver.navier_stokes.boundary import Boundaries
+from fluid_solver.navier_stokes.solver import NavierStokesSolver
+
+PERIODIC = {f: "periodic" for f in ("x_min", "x_max", "y_min", "y_max", "z_min", "z_max")}
+MIXED = {"x_min": {"type": "inflow", "velocity": [1.0, 0.0, 0.0]}, "x_max": "outflow", "y_min": "wall",
+         "y_max": "slip", "z_min": "periodic", "z_max": "periodic"}
+
+
+def _three_level(bounds_spec):
+    """Base 8^3 of the unit cube, level 1 and level 2 off-centre (interfaces on every axis; the stencils of
+    the ghosts stay clear of the periodic wrap, across which a linear field jumps)."""
+    h = AMRHierarchy.from_boxes([0, 0, 0], [1.0, 1.0, 1.0], [8, 8, 8],
+                                [np.array([[[4, 4, 4], [9, 9, 9]]]), np.array([[[10, 10, 10], [17, 15, 15]]])])
+    lv = LeafNumbering(h)
+    bounds = Boundaries(bounds_spec)
+    mac = CompositeMAC(CompositePoisson(lv, bounds))
+    return h, lv, mac, FaceValues(mac, bounds)
+
+
+def _linear(x, d):
+    return 0.3 + 1.1 * x[:, 0] - 0.7 * x[:, 1] + 0.4 * x[:, 2] + 0.2 * d
+
+
+def test_face_values_are_exact_for_linear_fields_on_ghosts_and_covered_faces():
+    # a linear field is reproduced by the restriction (mean of 4 fine faces), the cubic/quadratic coarse-fine
+    # interpolation and the periodic wrap: every face of every level within 2 cells of level 1 and 2
+    h, lv, mac, fv = _three_level(PERIODIC)
+    for d in range(3):
+        u = _linear(mac.face_centres(d), d)
+        for l in range(h.n_levels):
+            lev = h.levels[l]
+            lo, hi = (lev.boxes[:, 0].min(axis=0) - 2, lev.boxes[:, 1].max(axis=0) + 2)
+            hi[d] += 1
+            grid = np.stack(np.meshgrid(*[np.arange(a, b + 1) for a, b in zip(lo, hi)], indexing="ij"), -1).reshape(-1, 3)
+            # keep positions whose periodic image is the same point (no wrap): inside the domain
+            cells = lev.cells.copy()                  # periodic axes: face n is face 0 (not stored)
+            grid = grid[np.all((grid >= 0) & (grid < cells), axis=1)]
+            W, k = fv.matrix(l, d, grid)
+            off = np.full(3, 0.5)
+            off[d] = 0.0
+            x = h.x0 + (grid + off) * lev.dx
+            np.testing.assert_allclose(W @ u + k, _linear(x, d), rtol=0, atol=1e-12)
+            np.testing.assert_allclose(np.asarray(W.sum(axis=1)).ravel(), 1.0, atol=1e-12)
+
+
+def test_composite_laplacian_and_cell_average_are_exact_for_linear_fields():
+    h, lv, mac, fv = _three_level(PERIODIC)
+    centres = lv.centres()
+    for d in range(3):
+        # periodic: use a field linear inside the domain only where the stencil does not wrap
+        u = _linear(mac.face_centres(d), d)
+        L, b = fv.laplacian(d)
+        x = mac.face_centres(d)
+        away = np.all((x > 0.15) & (x < np.array([1.0, 1.0, 1.0]) - 0.15), axis=1)
+        assert np.abs((L @ u + b)[away]).max() < 1e-9
+        A, k = fv.cell_average(d)
+        inner = np.all((centres > 0.15) & (centres < np.array([1.0, 1.0, 1.0]) - 0.15), axis=1)
+        np.testing.assert_allclose((A @ u + k)[inner], _linear(centres, d)[inner], atol=1e-12)
+
+
+def test_boundary_ghost_rules_match_the_uniform_solver():
+    # single level: the composite Laplacian with walls, slip, inflow, outflow and periodic faces equals the
+    # uniform solver's (whose Dirichlet columns are eliminated into b), applied to a field with the
+    # boundary values in place
+    cfg = {"domain": {"lower": [0, 0, 0], "upper": [1, 1, 0.25]}, "base_cells": [8, 6, 2], "boundaries": MIXED,
+           "viscosity": 1e-2, "density": 1.0}
+    uni = NavierStokesSolver(dict(cfg))
+    amr = AMRNavierStokesSolver(dict(cfg, refinement={"levels": 1}))   # no body, no regions: one level
+    assert amr.hierarchy.n_levels == 1
+    rng = np.random.default_rng(3)
+    for d in range(3):
+        u = rng.standard_normal(uni.L[d].getSize()[0])
+        u[uni.dir_mask[d]] = uni.dir_val[d][uni.dir_mask[d]]
+        vec = uni.L[d].createVecRight()
+        vec.setArray(u)
+        out_u, out_a = uni.L[d].createVecLeft(), amr.L[d].createVecLeft()
+        uni.L[d].mult(vec, out_u)
+        amr.L[d].mult(vec, out_a)
+        live = ~uni.dir_mask[d]
+        np.testing.assert_allclose((out_a.getArray() + amr.L_bc[d])[live], (out_u.getArray() + uni.L_bc[d])[live],
+                                   rtol=1e-12, atol=1e-9)
+
+
+def test_single_level_composite_solver_reproduces_the_uniform_solver():
+    cfg = {"domain": {"lower": [0, 0, 0], "upper": [1, 1, 0.25]}, "base_cells": [16, 16, 4], "boundaries": MIXED,
+           "viscosity": 1e-2, "density": 1.0, "initial_condition": {"type": "uniform", "velocity": [0.5, 0.1, 0]}}
+    uni = NavierStokesSolver(dict(cfg))
+    amr = AMRNavierStokesSolver(dict(cfg, refinement={"levels": 1}))
+    for _ in range(5):
+        uni.step(0.01)
+        amr.step(0.01)
+    scale = max(np.abs(uni.u[d].getArray()).max() for d in range(3))
+    for d in range(3):
+        np.testing.assert_allclose(amr.u[d].getArray(), uni.u[d].getArray(), rtol=0, atol=1e-9 * scale)
+    np.testing.assert_allclose(amr.p.getArray(), uni.p.getArray(), rtol=0, atol=1e-8)
+
+
+def _translating_taylor_green(n, levels, T=0.25, U0=(1.0, 0.5), scheme="barton"):
+    """Taylor-Green vortex (U = 1, k = 2 pi) carried by a uniform stream U0 across a static refined box on a
+    periodic unit square: u = U0 + TG(x - U0 t, t) exactly. Returns (max error, solver)."""
+    cfg = {"domain": {"lower": [0, 0, 0], "upper": [1.0, 1.0, 1.0 / n]}, "base_cells": [n, n, 1],
+           "boundaries": PERIODIC, "viscosity": 1e-2, "density": 1.0, "advection": scheme,
+           "initial_condition": {"type": "taylor_green", "amplitude": 1.0},
+           "refinement": {"levels": levels, "regions": [{"lower": [0.3, 0.2, 0.0], "upper": [0.6, 0.55, 1.0]}]}}
+    s = AMRNavierStokesSolver(cfg) if levels else NavierStokesSolver(cfg)
+    k = 2 * np.pi
+
+    def exact(t):
+        out = []
+        for d in range(3):
+            x, y, _ = s.face_coordinates(d)
+            shape = s.face_shape(d)
+            xs, ys = x - U0[0] * t, y - U0[1] * t
+            decay = np.exp(-2 * s.nu * k * k * t)
+            if d == 0:
+                v = U0[0] - np.cos(k * xs) * np.sin(k * ys) * decay
+            elif d == 1:
+                v = U0[1] + np.sin(k * xs) * np.cos(k * ys) * decay
+            else:
+                v = 0.0 * xs
+            out.append(np.broadcast_to(v, shape).ravel())
+        return out
+
+    for d, v in enumerate(exact(0.0)):
+        s.u[d].setArray(v)
+    dt = 0.2 / n
+    for _ in range(int(round(T / dt))):
+        s.step(dt)
+    ex = exact(s.t)
+    err = max(np.abs(s.u[d].getArray() - ex[d]).max() for d in range(2))
+    return err, s
+
+
+def test_translating_vortex_across_a_refined_box_converges_at_second_order():
+    # measured (docs/amr.md; base n = 16 / 32 / 64, one level over [0.3, 0.6] x [0.2, 0.55], t = 0.25 s):
+    #   central:  AMR 0.02797 / 0.006807 / 0.001727 (orders 2.04, 1.98), 1.08 / 1.08 / 1.11 x the uniform base
+    #   van Leer: AMR 0.05084 / 0.01494 / 0.003320, 1.03 / 1.00 / 1.01 x the uniform base
+    #   Barton:   AMR 0.1425 / 0.05113 / 0.009120, 1.75 / 1.83 / 1.04 x (uniform orders 1.5-1.7 here: limiter)
+    # The max-norm error stays the coarse grid's: the interfaces do not reflect or add an error of their own.
+    for scheme, ratio_limit in (("central", 1.15), ("van_leer", 1.06)):
+        e_amr, e_uni = [], []
+        for n in (16, 32):
+            err, s = _translating_taylor_green(n, 1, scheme=scheme)
+            e_amr.append(err)
+            # discretely divergence-free at solver tolerance (rtol 1e-10) relative to |u| / h_finest
+            assert s.hierarchy.n_levels == 2 and s.max_divergence() < 1e-10 * 1.5 * 2 * n
+            e_uni.append(_translating_taylor_green(n, 0, scheme=scheme)[0])
+        if scheme == "central":
+            order = np.log2(e_amr[0] / e_amr[1])
+            assert order > 1.9, (e_amr, order)
+        assert max(a / u for a, u in zip(e_amr, e_uni)) < ratio_limit, (scheme, e_amr, e_uni)
+
+
+def test_regrid_keeps_the_velocity_divergence_free_and_rebuilds_the_operators():
+    cfg = {"domain": {"lower": [0, 0, 0], "upper": [1.0, 1.0, 0.125]}, "base_cells": [16, 16, 2],
+           "boundaries": PERIODIC, "viscosity": 1e-3, "density": 1.0,
+           "initial_condition": {"type": "taylor_green", "amplitude": 1.0}, "refinement": {"levels": 2, "buffer_cells": 2}}
+    pts = np.array([[0.3, 0.4, 0.05], [0.35, 0.42, 0.05]])
+    s = AMRNavierStokesSolver(cfg, points=pts)
+    s.step(0.005)
+    n0 = s.leaves.n
+    assert s.regrid(pts + [0.3, 0.2, 0.0])
+    assert s.leaves.n > 0 and s.hierarchy.n_levels == 3
+    info = s.last_regrid
+    assert info["divergence_after"] < 1e-10 and info["divergence_transferred"] < 1e-10
+    s.step(0.005)
+    assert s.max_divergence() < 1e-10
+    assert not s.regrid(pts + [0.3, 0.2, 0.0])          # the same boxes: nothing rebuilt
+    assert n0 > 0
