@@ -9,6 +9,18 @@ as in a run it happens once. Reference: the 7-point Dirichlet Laplacian on a (N+
 PCMG (Galerkin coarse operators, DMDA interpolation, Chebyshev/Jacobi smoothing), same rtol. Prints one
 JSON line (or a table): unknowns, iterations, per_unknown_s for both and the ratio. Run on one core
 (OMP_NUM_THREADS=1); use `nice -n 10` on a shared machine.
+
+    python benchmarks/pressure_solve.py --amr [--base 32 16 8] [--levels 2] [--ksp gmres] [--json]
+
+--amr: the composite-grid pressure solve of block-structured AMR on the pipe-like body of
+fluid_solver/navier_stokes/amr/bench.py (cylinder along x in a 4 x 2 x 1 m box, outflow at both x faces,
+walls in y, periodic z). Operator: the flux form -sum_d D_flux,d G_d of CompositeMAC (what the solver
+will assemble; checked against CompositePoisson), solved by the default for levels > 0: a Krylov method
+(GMRES unless --ksp) preconditioned by the composite geometric MG (amr.composite_mg.levels, mode "all",
+configure_pcmg, options composite_mg.DEFAULT_PRESSURE_OPTIONS, then --options), rtol 1e-8, zero guess,
+a fixed random right-hand side (zero mean if the operator has a null space), best of --repeat. Setup (MG hierarchy
+build, PCMG setup) is reported separately. Reference: the DMDA + CG + PCMG above on a cube of
+round(n^(1/3)) points per side (n = leaf unknowns; m - 1 rounded to c 2^k, c in 4..7, see reference_side).
 """
 from __future__ import annotations
 
@@ -116,6 +128,130 @@ def dmda_reference(n_points, repeat, rtol, levels):
             "first_solve_s": first, "ksp": "cg", "pc": f"mg ({levels} levels, DMDA)"}
 
 
+def amr(base=(32, 16, 8), n_levels=2, ksp_type="gmres", repeat=3, rtol=1e-8, options="", covered="pair"):
+    """The composite pressure solve on the pipe-like body (see the module docstring): a dict of
+    unknowns, iterations, solve_s, per_unknown_s, setup times, the true relative residual, MG level sizes."""
+    from petsc4py import PETSc
+    from fluid_solver.navier_stokes.amr import composite_mg
+    from fluid_solver.navier_stokes.amr.bench import pipe_hierarchy
+    from fluid_solver.navier_stokes.amr.composite_mac import CompositeMAC
+    from fluid_solver.navier_stokes.amr.composite_poisson import CompositePoisson
+    from fluid_solver.navier_stokes.amr.leaves import LeafNumbering
+    from fluid_solver.navier_stokes.linear_solvers import parse_options
+    t = {}
+    h, bounds, _ = pipe_hierarchy(np.asarray(base), n_levels, t)
+    lv = LeafNumbering(h)
+    cp = CompositePoisson(lv, bounds)
+    t0 = time.perf_counter()
+    mac = CompositeMAC(cp)
+    A_csr = -sum(mac.divergence_flux_csr(d) @ mac.gradient_csr(d) for d in range(3))
+    A_csr = A_csr.tocsr()
+    A_csr.eliminate_zeros()
+    t["assembly_s"] = time.perf_counter() - t0
+    M_cp = cp.matrix_csr()
+    mac_vs_poisson = float(abs(A_csr - M_cp).max() / abs(M_cp).max())
+    if mac_vs_poisson > 1e-12:
+        raise AssertionError(f"-sum D_flux G differs from CompositePoisson by {mac_vs_poisson:.1e}")
+    t0 = time.perf_counter()
+    mats, Ps, sizes = composite_mg.levels(h, bounds, mode="all", covered=covered)
+    mats[0] = A_csr                     # the solver's operator on the finest MG level
+    t["mg_levels_s"] = time.perf_counter() - t0
+    ksp = PETSc.KSP().create(comm=PETSc.COMM_SELF)
+    pre = "amrbench_"
+    ksp.setOptionsPrefix(pre)          # before configure_pcmg: PCMG gives its smoothers the prefix it has then
+    t0 = time.perf_counter()
+    pm = composite_mg.configure_pcmg(PETSc, ksp, mats, Ps, sizes, comm=PETSc.COMM_SELF)
+    pairs = dict(composite_mg.DEFAULT_PRESSURE_OPTIONS)
+    pairs.update({"ksp_type": ksp_type, "ksp_rtol": str(rtol), "ksp_norm_type": "unpreconditioned"})
+    pairs.update(dict(parse_options(options)))
+    opts = PETSc.Options()
+    for key, val in pairs.items():
+        opts.setValue(pre + key, val)
+    A = pm[0]
+    nullspace = None
+    if cp.has_null_space:
+        nullspace = PETSc.NullSpace().create(constant=True, comm=PETSc.COMM_SELF)
+        A.setNullSpace(nullspace)
+    b = A.createVecLeft()
+    b.setArray(np.random.default_rng(0).standard_normal(lv.n))
+    if nullspace is not None:
+        nullspace.remove(b)
+    x = b.duplicate()
+    try:    # the smoothers read their options in PCSetUp, Chebyshev estimates eigenvalues in its first solve
+        ksp.setFromOptions()
+        ksp.setUp()
+        t["pc_setup_s"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        ksp.solve(b, x)
+        t["first_solve_s"] = time.perf_counter() - t0
+        best, its = time_solves(ksp.solve, ksp, b, x, repeat)
+        pc = ksp.getPC()
+        smoother = pc.getMGSmoother(pc.getMGLevels() - 1)
+        t["smoother"] = f"{smoother.getType()}/{smoother.getPC().getType()}"
+        t["coarse"] = pc.getMGCoarseSolve().getPC().getType()
+    finally:
+        for key in pairs:
+            opts.delValue(pre + key)
+    r = b.duplicate()
+    A.mult(x, r)
+    r.aypx(-1.0, b)
+    residual = r.norm() / b.norm()
+    out = {"unknowns": int(lv.n), "iterations": int(its), "solve_s": best, "per_unknown_s": best / lv.n,
+           "relative_residual": float(residual), "converged_reason": int(ksp.getConvergedReason()),
+           "ksp": ksp.getType(), "pc": f"composite mg ({len(mats)} levels)",
+           "mg_level_cells": [int(m.shape[0]) for m in mats],
+           "nnz_per_row": [round(m.nnz / m.shape[0], 2) for m in mats],
+           "prolongation_nnz_per_row": [round(P.nnz / P.shape[0], 2) for P in Ps],
+           "base": [int(v) for v in base], "levels": int(n_levels), "cells_per_level": h.cell_counts(),
+           "null_space": bool(cp.has_null_space), "mac_vs_poisson": mac_vs_poisson,
+           "options": pairs, **t}
+    ksp.destroy()
+    for M in pm:
+        M.destroy()
+    return out
+
+
+def reference_side(n_unknowns):
+    """(points per side m, PCMG levels) of the DMDA reference for about n_unknowns: m = round(n^(1/3)),
+    moved to the nearest m with m - 1 = c 2^k, c in 4..7, because DMDA coarsening needs m - 1 even on every
+    level; the levels halve m - 1 down to c intervals (65 -> 5 levels, 33 -> 4, 49 -> 4, 21 -> 3)."""
+    target = int(round(n_unknowns ** (1 / 3))) - 1
+    q = min((c * 2 ** k for c in range(4, 8) for k in range(1, 12)), key=lambda v: (abs(v - target), v))
+    m, levels = q + 1, 1
+    while q % 2 == 0 and q >= 8:
+        q, levels = q // 2, levels + 1
+    return m, levels
+
+
+def amr_main(args):
+    mine = amr(args.base, args.levels, args.ksp, args.repeat, args.rtol, args.options, args.prolongation)
+    m, levels = reference_side(mine["unknowns"])
+    ref = dmda_reference(m, args.repeat, args.rtol, levels)
+    out = dict(mine, reference=ref, ratio_to_reference=mine["per_unknown_s"] / ref["per_unknown_s"],
+               rtol=args.rtol, loadavg=_loadavg())
+    if args.json:
+        print(json.dumps(out))
+    else:
+        print(f"pipe-like body, base {mine['base']}, {mine['levels']} levels: cells per level "
+              f"{mine['cells_per_level']}, MG levels {mine['mg_level_cells']}")
+        print(f"setup: MG levels {mine['mg_levels_s']:.2f} s, PCMG {mine['pc_setup_s']:.2f} s, "
+              f"operator -sum D G {mine['assembly_s']:.2f} s")
+        for name, r in (("composite", mine), ("DMDA + PCMG", ref)):
+            print(f"{name:12s} {r['ksp']}+{r['pc']:24s} unknowns {r['unknowns']:9d}  iterations {r['iterations']:3d}"
+                  f"  solve {r['solve_s']:.3f} s  {r['per_unknown_s'] * 1e6:.2f} us/unknown")
+        print(f"composite relative residual {mine['relative_residual']:.1e}")
+        print(f"ratio composite / reference per unknown: {out['ratio_to_reference']:.2f} "
+              f"(load average {out['loadavg']})")
+    return out
+
+
+def _loadavg():
+    try:
+        return open("/proc/loadavg").read().split()[0]
+    except OSError:
+        return None
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cells", type=int, default=64, help="N: cells per axis of the fluid grid (N^3 unknowns)")
@@ -123,9 +259,19 @@ def main(argv=None):
     ap.add_argument("--rtol", type=float, default=1e-8)
     ap.add_argument("--repeat", type=int, default=3, help="timed solves; the best is reported")
     ap.add_argument("--json", action="store_true", help="print one JSON line")
+    ap.add_argument("--amr", action="store_true", help="composite-grid (AMR) pressure solve on the pipe-like body")
+    ap.add_argument("--base", type=int, nargs=3, default=[32, 16, 8], metavar=("NX", "NY", "NZ"),
+                    help="--amr: base grid cells")
+    ap.add_argument("--levels", type=int, default=2, help="--amr: refined levels")
+    ap.add_argument("--ksp", choices=("gmres", "cg", "bcgs"), default="gmres", help="--amr: Krylov method")
+    ap.add_argument("--prolongation", choices=("pair", "mean"), default="pair",
+                    help="--amr: covered coarse cells in the MG prolongation: mean of 2 opposite children "
+                         "(default) or of all 8 (the earlier rule)")
     args = ap.parse_args(argv)
     from fluid_solver.navier_stokes.linear_solvers import init_petsc
     init_petsc()
+    if args.amr:
+        return amr_main(args)
     mine = ours(args.cells, args.options, args.repeat, args.rtol)
     n_ref = args.cells + 1
     levels = max(1, int(np.log2(n_ref - 1)) - 1)     # 65 -> 33 -> 17 -> 9 -> 5
