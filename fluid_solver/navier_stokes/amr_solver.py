@@ -46,8 +46,11 @@ log = logging.getLogger(__name__)
 
 #: composite operators are nonsymmetric (coarse-fine ghosts): right-preconditioned GMRES, so the residual
 #: norm is the unpreconditioned one as in the uniform solver
-PRESSURE_DEFAULTS = ("-ksp_type gmres -ksp_pc_side right -pc_type mg -mg_levels_ksp_type chebyshev "
-                     "-mg_levels_pc_type jacobi -ksp_rtol 1e-10 -ksp_norm_type unpreconditioned")
+#: smoother: one SOR sweep (amr/composite_mg.DEFAULT_PRESSURE_OPTIONS, measured 1.6-1.8x the uniform DMDA
+#: multigrid per unknown, docs/amr.md)
+PRESSURE_DEFAULTS = ("-ksp_type gmres -ksp_pc_side right -pc_type mg -mg_levels_ksp_type richardson "
+                     "-mg_levels_pc_type sor -mg_levels_ksp_max_it 1 -ksp_rtol 1e-10 "
+                     "-ksp_norm_type unpreconditioned")
 VELOCITY_DEFAULTS = "-ksp_type gmres -ksp_pc_side right -pc_type jacobi -ksp_rtol 1e-10 -ksp_atol 1e-12"
 
 

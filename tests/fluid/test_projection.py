@@ -123,7 +123,7 @@ def test_bad_input_is_rejected():
         NavierStokesSolver(box(boundaries={"x_min": "periodic"}))
     with pytest.raises(ValueError, match="unknown type"):
         NavierStokesSolver(box(boundaries={"x_min": "open"}))
-    with pytest.raises(NotImplementedError):
+    with pytest.raises(ValueError, match="make_solver"):      # the uniform class does not refine silently
         NavierStokesSolver(box(refinement={"levels": 1}))
 
 

@@ -24,7 +24,8 @@ def load(tmp_path, extra=""):
 def test_defaults_are_filled_in(tmp_path):
     fluid = load(tmp_path)["fluid"]
     assert fluid["advection"] == "barton" and fluid["projection"] == "incremental"
-    assert fluid["refinement"] == {"levels": 0, "buffer_cells": 4}
+    assert fluid["refinement"]["levels"] == 0 and fluid["refinement"]["buffer_cells"] == 4
+    assert fluid["refinement"]["regrid_interval"] == 10 and fluid["refinement"]["regions"] == []
     assert fluid["linear_solvers"] == {"pressure": "", "velocity": ""}
     assert fluid["density"] == 1025.0 and fluid["viscosity"] == 1.62e-3
 
@@ -40,7 +41,7 @@ def test_immersed_boundary_keys_come_from_the_ib_library(tmp_path):
 @pytest.mark.parametrize("extra, message", [
     ("  boundaries: {x_min: periodic}", "periodic must be set on both"),
     ("  boundaries: {x_min: inflow}", "inflow needs a velocity"),
-    ("  refinement: {levels: 1}", "not implemented yet"),
+    ("  refinement: {levels: 1}", "immersed surface or static regions"),
     ("  probes: [{name: a, point: [2, 0, 0]}]", "outside the domain"),
     ("  advection: upwind", "is not one of"),
     ("  linear_solver: {pressure: ''}", "did you mean 'linear_solvers'"),

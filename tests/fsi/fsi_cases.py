@@ -55,3 +55,29 @@ def cylinder_overrides(cells_per_diameter: int, steps_per_period: int, box_diame
             f"fluid.base_cells=[{n}, {n}, 2]", f"structure.geometry.points=[[0, 0, 0], [0, 0, {2 * h}]]",
             f"structure.geometry.element_length={2 * h}", f"time.dt={period / steps_per_period}",
             f"time.end={periods * period}"]
+
+
+def refined_overrides(cells_per_diameter: int, levels: int = 1, buffer_cells: int = 4,
+                      regrid_interval: int = 10) -> list[str]:
+    """--set overrides (after `cylinder_overrides`) for refinement around the cylinder: the same finest
+    spacing D/h from a base 2^levels times coarser, one base cell thick in z."""
+    n = cells_per_diameter * 8 // 2 ** levels
+    return [f"fluid.base_cells=[{n}, {n}, 1]",
+            f"fluid.refinement={{levels: {levels}, buffer_cells: {buffer_cells}, regrid_interval: {regrid_interval}}}"]
+
+
+def cylinder_participant(cells_per_diameter: int, extra=(), steps_per_period: int = 100):
+    """(case, prescribed structure, immersed Navier-Stokes participant) of the oscillating-cylinder case."""
+    from pathlib import Path
+
+    from coupler.case import load_case
+    from fluid_solver.navier_stokes.immersed import ImmersedNavierStokesParticipant
+    from structure_solver.standins.prescribed import PrescribedMotion
+
+    root = Path(__file__).resolve().parents[2]
+    case = load_case(root / "cases" / "verification" / "oscillating_cylinder.yaml",
+                     cylinder_overrides(cells_per_diameter, steps_per_period) + list(extra))
+    s = case["structure"]
+    structure = PrescribedMotion(s["geometry"]["points"], s["geometry"]["element_length"],
+                                 s["section"]["outer_diameter"], s["motion"]["amplitude"], s["motion"]["frequency"])
+    return case, structure, ImmersedNavierStokesParticipant(case["fluid"], case_dir=root)

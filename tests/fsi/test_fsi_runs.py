@@ -10,7 +10,7 @@ import h5py
 import numpy as np
 import pytest
 
-from fsi_cases import cylinder_overrides
+from fsi_cases import cylinder_overrides, refined_overrides
 
 ROOT = Path(__file__).resolve().parents[2]
 pytestmark = [pytest.mark.mpi, pytest.mark.skipif(shutil.which("mpiexec") is None, reason="no mpiexec")]
@@ -57,3 +57,26 @@ def test_first_fsi_cantilever_in_still_liquid(tmp_path):
     assert abs(r["zeta_measured"] / r["zeta_reference"] - 1.0) < 0.3, r
     assert r["iterations_max"] <= 12 and r["steps"] == 62, r
     assert r["f_measured_undamped_hz"] < 0.7 * r["f_vac_hz"]        # the liquid's added mass is felt
+
+
+def test_refined_cylinder_through_fsi_run_on_two_fluid_ranks(tmp_path):
+    # the MPMD run with refinement around the body (one level from a 32 x 32 x 1 base, D/h = 8 on the
+    # finest level), the boxes over 2 fluid ranks: the force equals the 1-rank run's to solver tolerance,
+    # summary.json reports the grid, fields.xdmf holds one grid per leaf box
+    import json
+    import xml.etree.ElementTree as ET
+
+    sets = cylinder_overrides(8, 25, periods=0.4) + refined_overrides(8) + ["output.fields_interval=5"]
+    one = fsi_run("oscillating_cylinder.yaml", tmp_path / "one", *sets)
+    two = fsi_run("oscillating_cylinder.yaml", tmp_path / "two", *sets, "fluid.ranks=2")
+    F1, F2 = one["interface/force_total"], two["interface/force_total"]
+    assert F1.shape == (10, 3) and np.abs(F1[:, 0]).max() > 0
+    np.testing.assert_allclose(F2, F1, rtol=0, atol=1e-8 * np.abs(F1).max())
+    fluid = json.loads((tmp_path / "two" / "summary.json").read_text())["fluid"]
+    assert fluid["levels"] == 1 and fluid["cells_uniform_equivalent"] == 64 * 64 * 2
+    assert 0 < fluid["cells"] < 0.5 * fluid["cells_uniform_equivalent"]
+    xdmf = ET.parse(tmp_path / "two" / "fluid" / "fields.xdmf").getroot()
+    steps = xdmf.findall(".//Grid[@GridType='Collection'][@CollectionType='Spatial']")
+    assert len(steps) == 3                                   # t = 0, step 5, step 10
+    levels = {g.find("Information[@Name='level']").get("Value") for g in steps[-1].findall("Grid")}
+    assert levels == {"0", "1"}, levels                      # leaf boxes of both levels

@@ -241,7 +241,12 @@ class FaceValues:
         keep = np.repeat(~prescribed, np.diff(L.indptr))
         L = sp.csr_matrix((L.data * keep, L.indices, L.indptr), shape=L.shape)
         L.eliminate_zeros()
-        L = (L + sp.csr_matrix((np.zeros(n_own), (rows, start + rows)), shape=L.shape)).tocsr()
+        # COO -> CSR keeps explicit zeros (sparse addition would drop them): every row has its diagonal,
+        # so I - c L forms in place in a parallel AIJ without new nonzeros
+        Lc = L.tocoo()
+        L = sp.coo_matrix((np.concatenate([Lc.data, np.zeros(n_own)]),
+                           (np.concatenate([Lc.row, rows]), np.concatenate([Lc.col, start + rows]))),
+                          shape=L.shape).tocsr()
         L.sort_indices()
         b[prescribed] = 0.0
         return L, b

@@ -1,0 +1,65 @@
+"""The immersed boundary on a refined grid (issue: mesh refinement): the oscillating cylinder with refinement
+around the body against the uniform grid of the same finest spacing, and a body moving across regrids."""
+from __future__ import annotations
+
+import numpy as np
+
+from fsi_cases import cylinder_participant as _cylinder
+from fsi_cases import refined_overrides as refined
+from fsi_cases import run_prescribed
+from stokes_reference import fit_force
+
+
+def test_refined_cylinder_gives_the_uniform_grids_added_mass_and_damping():
+    # beta = 20, KC = 0.063, 8 D box, D/h = 16 on the finest level; 2 periods, fit over the second. Measured:
+    # uniform 128 x 128 x 2 (32768 cells): C_a 1.61056, damping 0.57249; one level around the body from a
+    # 64 x 64 x 1 base (5468 leaf cells, 16.7 %): C_a 1.60922 (-0.083 %), damping 0.57259 (+0.018 %).
+    # The issue's bound: within 1 % using <= 25 % of the cells (wall time: benchmarks/amr_cylinder.py).
+    results = {}
+    for name, extra in (("uniform", []), ("refined", refined(16))):
+        case, structure, fluid = _cylinder(16, extra)
+        t, F = run_prescribed(fluid, structure, 200, case["time"]["dt"])
+        L = case["structure"]["geometry"]["points"][1][2]
+        results[name] = fit_force(t, F[:, 0], 2.0e-4, 0.05, 1000.0, 0.02, L)
+        s = fluid.solver
+        cells = s.leaves.n if name == "refined" else int(np.prod(s.layout.cells))
+        results[name] += (cells,)
+        if name == "refined":
+            counts = s.cell_counts()
+            assert counts["levels"] == 1 and counts["cells_uniform_equivalent"] == 32768
+            assert fluid.body.operators.shapes[0] == s.face_shape(0)      # forced on the finest faces
+    (ca_u, c_u, n_u), (ca_r, c_r, n_r) = results["uniform"], results["refined"]
+    assert abs(ca_r / ca_u - 1.0) < 0.01 and abs(c_r / c_u - 1.0) < 0.01, results
+    assert n_r <= 0.25 * n_u, results
+
+
+def test_force_on_a_body_moving_across_regrids_has_no_jumps():
+    # KC = pi (amplitude D / 2): the body travels 8 finest cells each way; regrid every 4 steps with a buffer
+    # of 3 cells, so the boxes follow it (measured: 25 regrids in 200 steps). Over the second period the
+    # second difference of the force at the steps right after a regrid (1.09e-7 N) is no larger than at the
+    # other steps (1.14e-7 N: the IB's own step-to-step variation as points cross cells).
+    case, structure, fluid = _cylinder(8, refined(8, buffer_cells=3, regrid_interval=4)
+                                       + ["structure.motion.amplitude=[0.01, 0, 0]"])
+    fluid.initialize(structure.interface(), structure.initial_kinematics())
+    dt = case["time"]["dt"]
+    force, regrids = [], []
+    for step in range(200):
+        fluid.begin_step(step * dt, dt)
+        structure.begin_step(step * dt, dt)
+        loads = fluid.solve(structure.solve(None))
+        fluid.commit()
+        structure.commit()
+        force.append(loads[:, 0].sum())
+        regrids.append(fluid.solver.regrids)
+        assert fluid.solver.max_divergence() < 1e-9 * 0.01 * 2 * np.pi * 0.05 / (0.02 / 8)
+    force, regrids = np.asarray(force), np.asarray(regrids)
+    new_grid = np.nonzero(np.diff(regrids) > 0)[0] + 1          # first step on a new hierarchy
+    late = new_grid[(new_grid >= 100) & (new_grid < 198)]
+    assert regrids[-1] >= 10 and late.size >= 5, regrids[-1]
+    d2 = np.abs(np.diff(force, 2))                               # d2[j] is centred on step j + 1
+    steps = np.arange(100, 198)
+    at_regrid = np.isin(steps, np.concatenate([late, late - 1]))
+    assert d2[steps[at_regrid] - 1].max() <= 1.0 * d2[steps[~at_regrid] - 1].max(), (
+        d2[steps[at_regrid] - 1].max(), d2[steps[~at_regrid] - 1].max())
+    jumps = np.abs(force[late] - force[late - 1])
+    assert jumps.max() <= np.abs(np.diff(force[100:])).max()
