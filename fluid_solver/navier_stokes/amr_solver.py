@@ -77,6 +77,7 @@ class AMRNavierStokesSolver(NavierStokesSolver):
     (None: only the static `refinement.regions`); `regrid(points)` moves the refinement later."""
 
     supports_refinement = True
+    velocity_defaults = VELOCITY_DEFAULTS      # the composite Helmholtz operators are nonsymmetric
 
     def __init__(self, config: dict, comm=None, body_forcing=None, momentum_source=None, points=None):
         self._points = None if points is None else np.asarray(points, dtype=float).reshape(-1, 3)
@@ -197,18 +198,6 @@ class AMRNavierStokesSolver(NavierStokesSolver):
                 coarse = [petsc_matrix(PETSc, comm, M, n, n) for M, n in zip(mats[1:], sizes[1:])]
                 self.pressure_ksp.options.setdefault("pc_mg_galerkin", "none")
         self.pressure_ksp.set_operator(A, interps, coarse)
-
-    def _helmholtz_solvers(self, a0: float):
-        # the composite Helmholtz operators are nonsymmetric: GMRES unless the case says otherwise
-        saved = self.config["linear_solvers"].get("velocity")
-        from . import linear_solvers
-        old = linear_solvers.DEFAULT_OPTIONS["velocity"]
-        linear_solvers.DEFAULT_OPTIONS["velocity"] = VELOCITY_DEFAULTS
-        try:
-            return super()._helmholtz_solvers(a0)
-        finally:
-            linear_solvers.DEFAULT_OPTIONS["velocity"] = old
-            del saved
 
     def _after_state_allocated(self) -> None:
         self.exchange = None

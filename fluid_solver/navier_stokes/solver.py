@@ -60,6 +60,7 @@ class NavierStokesSolver:
     """The fluid core. `comm` is the fluid group's mpi4py communicator (None: serial / PETSc's world)."""
 
     supports_refinement = False         # the uniform grid; amr_solver.AMRNavierStokesSolver refines
+    velocity_defaults = None            # PETSc options replacing DEFAULT_OPTIONS["velocity"] (None: keep)
 
     def __init__(self, config: dict, comm=None, body_forcing=None, momentum_source=None):
         """config: the fluid section (keys of schema.py, SI units). body_forcing(solver, u_star, dt, a0):
@@ -313,7 +314,7 @@ class NavierStokesSolver:
                 H.scale(-c)
                 H.shift(1.0)               # Dirichlet rows of L are empty but for a zero diagonal: -> 1
                 ks = KrylovSolver(self.PETSc, self.comm, "velocity",
-                                  self.config["linear_solvers"].get("velocity"))
+                                  self.config["linear_solvers"].get("velocity"), defaults=self.velocity_defaults)
                 ks.set_operator(H)
                 solvers.append(ks)
             self._helmholtz[key] = solvers
