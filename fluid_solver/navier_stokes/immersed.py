@@ -234,11 +234,20 @@ class ImmersedNavierStokesParticipant(NavierStokesParticipant):
             self.body.operators = None
         return changed
 
+    def _moved_past_buffer(self) -> bool:
+        """A surface point moved regrid_fraction * buffer_cells finest cells since the last regrid."""
+        s = self.solver
+        if s._points is None or self.body.positions is None or s._points.shape != self.body.positions.shape:
+            return False
+        h = float(np.min(s.hierarchy.levels[-1].dx))
+        limit = s.refinement.regrid_fraction * s.refinement.buffer_cells * h
+        return bool(np.max(np.abs(self.body.positions - s._points)) > limit)
+
     def begin_step(self, t: float, dt: float) -> None:
         # regrid only here, between steps: a coupling iteration stays a pure function of the saved state
         s = self.solver
-        if (self.refined and self.body is not None and s.steps > 0
-                and s.steps % s.refinement.regrid_interval == 0):
+        if self.refined and self.body is not None and s.steps > 0 and (
+                s.steps % s.refinement.regrid_interval == 0 or self._moved_past_buffer()):
             if self._regrid(self._kin_now):
                 self.body.move(self._kin_now)
         super().begin_step(t, dt)

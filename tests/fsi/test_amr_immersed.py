@@ -63,3 +63,21 @@ def test_force_on_a_body_moving_across_regrids_has_no_jumps():
         d2[steps[at_regrid] - 1].max(), d2[steps[~at_regrid] - 1].max())
     jumps = np.abs(force[late] - force[late - 1])
     assert jumps.max() <= np.abs(np.diff(force[100:])).max()
+
+
+def test_regrid_follows_the_body_when_it_moves_a_fraction_of_the_buffer():
+    # regrid_interval far beyond the run: every regrid comes from the motion trigger (0.5 x 3 finest cells)
+    case, structure, fluid = _cylinder(8, refined(8, buffer_cells=3, regrid_interval=1000)
+                                       + ["structure.motion.amplitude=[0.01, 0, 0]"])
+    fluid.initialize(structure.interface(), structure.initial_kinematics())
+    dt = case["time"]["dt"]
+    h = 0.02 / 8
+    for step in range(30):
+        fluid.begin_step(step * dt, dt)
+        structure.begin_step(step * dt, dt)
+        fluid.solve(structure.solve(None))
+        fluid.commit()
+        structure.commit()
+        moved = np.max(np.abs(fluid.body.positions - fluid.solver._points))
+        assert moved <= 1.5 * h + 0.26 * h         # at most one step past the trigger: A w dt = 0.251 h
+    assert fluid.solver.regrids >= 2

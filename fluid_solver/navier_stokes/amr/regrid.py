@@ -22,6 +22,9 @@ REFINEMENT_PROPERTIES = {
     "regrid_interval": {"type": "integer", "minimum": 1, "default": 10,
                         "description": "time steps between regrids (the body moves less than buffer_cells "
                                        "finest cells in that time), steps"},
+    "regrid_fraction": {"type": "number", "exclusiveMinimum": 0, "maximum": 1, "default": 0.5,
+                        "description": "also regrid at a step where a surface point has moved this fraction of "
+                                       "buffer_cells finest cells since the last regrid, 1"},
     "vorticity_threshold": {"type": ["number", "null"], "minimum": 0, "default": None,
                             "description": "also refine where |vorticity| exceeds this, 1/s (null: surface only)"},
     "max_box_size": {"type": ["integer", "null"], "minimum": 4, "default": None,
@@ -45,6 +48,7 @@ class RefinementConfig:
     buffer_cells: int = 4
     efficiency: float = 0.7
     regrid_interval: int = 10
+    regrid_fraction: float = 0.5
     vorticity_threshold: float | None = None
     max_box_size: int | None = None
     min_box_size: int = 2
