@@ -99,12 +99,40 @@ class AMRNavierStokesSolver(NavierStokesSolver):
             near = surface_tags(self._points, lower, base_dx, base, ref.levels, self.half_support,
                                 ref.buffer_cells, periodic=periodic)
             tags = [merge_tags(a, b) for a, b in zip(tags, near)]
+        if ref.vorticity_threshold is not None and getattr(self, "u", None) is not None:
+            tags = [merge_tags(a, b) for a, b in zip(tags, self._vorticity_tags(ref))]
         if ref.levels == 0 or not any(t.shape[0] for t in tags):
             h = AMRHierarchy.from_boxes(lower, upper, base, [], periodic, n_ranks=self.size)
         else:
             h = build_hierarchy(lower, upper, base, tags, ref.efficiency, periodic, self.size,
                                 max_box_size=ref.max_box_size, min_box_size=ref.min_box_size)
         return h
+
+    def _vorticity_tags(self, ref) -> list:
+        """Tags per level where |curl u| of the current field exceeds refinement.vorticity_threshold [1/s]:
+        a leaf of level L < levels tags itself, a finest-level leaf tags its parent (so it stays refined);
+        build_hierarchy adds the coarser levels' tags that nesting needs."""
+        from .amr.output import vorticity_magnitude
+        velocity = self._all(self.cell_velocity().ravel()).reshape(-1, 3)
+        omega = vorticity_magnitude(self.leaves, velocity)
+        hot = omega > ref.vorticity_threshold
+        level = self.leaves.level_of()
+        centres = self.leaves.centres()
+        out = []
+        for l in range(ref.levels):
+            parts = []
+            for L, shift in ((l, 0), (l + 1, 1)):
+                sel = hot & (level == L)
+                if L == l + 1 and L < ref.levels:
+                    continue                 # level L tags itself; only the finest level tags its parents
+                if sel.any():
+                    dx = self.hierarchy.levels[L].dx if L < self.hierarchy.n_levels else None
+                    if dx is None:
+                        continue
+                    idx = np.floor((centres[sel] - self.x0) / dx).astype(np.int64)
+                    parts.append(idx // 2 ** shift)
+            out.append(merge_tags(*parts) if parts else np.zeros((0, 3), dtype=np.int64))
+        return out
 
     def _build_discretisation(self) -> None:
         cfg = self.config

@@ -50,6 +50,11 @@ class NavierStokesParticipant(FluidSolver):
         self._write_fields()      # the initial state
 
     def begin_step(self, t: float, dt: float) -> None:
+        s = self.solver
+        # refined flow without a body: the vorticity criterion moves the refinement (regions stay)
+        if (self.refined and s.refinement.vorticity_threshold is not None and s._points is None
+                and s.steps > 0 and s.steps % s.refinement.regrid_interval == 0):
+            s.regrid()
         self.dt = float(dt)
         self._saved = self.solver.get_state()
         self._stepped = False

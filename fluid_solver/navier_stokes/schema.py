@@ -139,9 +139,11 @@ def check(case) -> None:
             if any(not (l <= a < b <= u) for l, a, b, u in zip(lower, region["lower"], region["upper"], upper)):
                 raise CaseInputError(f"refinement region {region['lower']} .. {region['upper']} must be a non-empty "
                                      f"box inside the domain", ("fluid", "refinement", "regions", i))
-        if not refinement.get("regions") and fluid.get("immersed_boundary") is None:
-            raise CaseInputError("refinement.levels > 0 refines around the immersed surface or static regions: "
-                                 "give fluid.immersed_boundary or refinement.regions", ("fluid", "refinement", "levels"))
+        if (not refinement.get("regions") and fluid.get("immersed_boundary") is None
+                and refinement.get("vorticity_threshold") is None):
+            raise CaseInputError("refinement.levels > 0 refines around the immersed surface, static regions or "
+                                 "vorticity: give fluid.immersed_boundary, refinement.regions or "
+                                 "refinement.vorticity_threshold", ("fluid", "refinement", "levels"))
     if fluid["base_cells"][0] < fluid.get("ranks", 1):
         raise CaseInputError(f"{fluid['base_cells'][0]} cells along x cannot be shared by {fluid['ranks']} ranks",
                              ("fluid", "ranks"))

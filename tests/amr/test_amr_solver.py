@@ -179,3 +179,26 @@ def test_regrid_keeps_the_velocity_divergence_free_and_rebuilds_the_operators():
     assert s.max_divergence() < 1e-10 * 1.0 * 64          # solver tolerance relative to |u| / h_finest
     assert not s.regrid(pts + [0.3, 0.2, 0.0])          # the same boxes: nothing rebuilt
     assert n0 > 0
+
+
+def test_vorticity_threshold_refines_where_the_vorticity_is_high():
+    # Taylor-Green |omega| = 2 U k |sin kx sin ky|: refine where it exceeds 80 % of its maximum
+    n = 16
+    k = 2 * np.pi
+    cfg = {"domain": {"lower": [0, 0, 0], "upper": [1.0, 1.0, 1.0 / n]}, "base_cells": [n, n, 1],
+           "boundaries": PERIODIC, "viscosity": 1e-2, "density": 1.0,
+           "initial_condition": {"type": "taylor_green", "amplitude": 1.0},
+           "refinement": {"levels": 1, "vorticity_threshold": 0.8 * 2 * k}}
+    s = AMRNavierStokesSolver(cfg)
+    assert s.hierarchy.n_levels == 1                     # nothing to refine before the field exists
+    from fluid_solver.navier_stokes.amr.output import vorticity_magnitude
+    omega = vorticity_magnitude(s.leaves, s.cell_velocity())
+    hot = s.leaves.centres()[omega > 0.8 * 2 * k]
+    assert hot.shape[0] > 0
+    assert s.regrid()
+    assert s.hierarchy.n_levels == 2
+    fine = np.floor((hot - s.x0) / s.hierarchy.levels[1].dx).astype(np.int64)
+    assert s.leaves.in_level(1, fine).all()              # every hot cell is refined
+    assert s.leaves.n < 0.75 * (2 * n) ** 2 * 2           # and not the whole domain
+    s.step(0.005)
+    assert s.max_divergence() < 1e-10 * 1.0 * 2 * n

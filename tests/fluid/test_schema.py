@@ -41,7 +41,7 @@ def test_immersed_boundary_keys_come_from_the_ib_library(tmp_path):
 @pytest.mark.parametrize("extra, message", [
     ("  boundaries: {x_min: periodic}", "periodic must be set on both"),
     ("  boundaries: {x_min: inflow}", "inflow needs a velocity"),
-    ("  refinement: {levels: 1}", "immersed surface or static regions"),
+    ("  refinement: {levels: 1}", "immersed surface, static regions or vorticity"),
     ("  probes: [{name: a, point: [2, 0, 0]}]", "outside the domain"),
     ("  advection: upwind", "is not one of"),
     ("  linear_solver: {pressure: ''}", "did you mean 'linear_solvers'"),
