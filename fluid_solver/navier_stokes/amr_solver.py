@@ -432,6 +432,17 @@ class AMRNavierStokesSolver(NavierStokesSolver):
                 a.boxes.shape == b.boxes.shape and np.array_equal(a.boxes, b.boxes) and np.array_equal(a.ranks, b.ranks)
                 for a, b in zip(new_h.levels, old_h.levels))):
             return False
+        if self.steps == 0:
+            # before the first step the state is the initial condition: set it on the new grid exactly.
+            # (Transferring instead would prolong through every new level at once: the stencil of a face
+            # three levels up has ~24^3 entries, which exhausted the memory at 6e5 cells.)
+            self._destroy_operators()
+            self.hierarchy = new_h
+            self._assemble()
+            self._reallocate_state()
+            self._set_initial_condition(self.config["initial_condition"])
+            self._after_regrid({"initial": True, "divergence_after": self.max_divergence()})
+            return True
         old_mac, old_leaves = self.mac, self.leaves
         new_leaves = LeafNumbering(new_h)
         new_mac = CompositeMAC(CompositePoisson(new_leaves, self.bounds))
@@ -475,17 +486,19 @@ class AMRNavierStokesSolver(NavierStokesSolver):
         if div_after > max(10.0 * div_before, 1e-12 * self._velocity_scale()):
             self.project_velocity()
             projected = True
+        self._after_regrid({"divergence_before": div_before, "divergence_transferred": div_after,
+                            "projected": projected, "divergence_after": self.max_divergence()})
+        return True
+
+    def _after_regrid(self, info: dict) -> None:
         from .probes import Probes
         self.probes = Probes(self, self.config["probes"])
         self.regrids += 1
-        self.last_regrid = {"divergence_before": div_before, "divergence_transferred": div_after,
-                            "projected": projected, "divergence_after": self.max_divergence(),
-                            **self.cell_counts()}
+        self.last_regrid = {**info, **self.cell_counts()}
         if self.rank == 0:
-            log.info("fluid regrid %d at step %d: %d leaf cells (%s per level), divergence %.2e -> %.2e%s",
-                     self.regrids, self.steps, self.leaves.n, self.hierarchy.cell_counts(), div_before, div_after,
-                     " (projected)" if projected else "")
-        return True
+            log.info("fluid regrid %d at step %d: %d leaf cells (%s per level), divergence after %.2e%s",
+                     self.regrids, self.steps, self.leaves.n, self.hierarchy.cell_counts(),
+                     info["divergence_after"], " (projected)" if info.get("projected") else "")
 
     def _velocity_scale(self) -> float:
         umax = max(self.u[d].norm(self.PETSc.NormType.INFINITY) for d in range(3))
