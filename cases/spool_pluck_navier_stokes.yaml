@@ -3,13 +3,12 @@
 #   148 phi (X) x 50 phi (Y, seabed at Y = 0) x 16 phi (Z), phi = 0.27305 m: 40.4114 x 13.6525 x 4.3688 m,
 #   X centred on the jumper's span (X = 12.5 m), Z centred on its plane;
 #   Y_min no-slip wall (the seabed), every other face outflow (du/dn = 0, p = 0).
-# Grid: base phi = 0.273 m (148 x 50 x 16), two refinement levels around the pipe: finest h = phi/4 =
-# 0.0683 m (D/h = 4.96 on the coated D = 0.3386 m). Measured (fsi run, 2 fluid ranks, 3 steps): 247 256
-# leaf cells (118 400 / 43 776 / 103 488 per level) vs 7 577 600 for the uniform grid of that spacing
-# (3.3 %); 7.3 Aitken iterations per step, ~8.5 s per step on 2 cores (0.85 s per fluid solve), ~57 s
-# set-up: the full 20 s run projects to ~4.7 h. D/h = 4.96 is still coarse for the IB (3 kernel cells
-# across a pipe); levels: 3 (D/h = 9.9, uniform equivalent 60.6 M cells) ran out of memory in the
-# Python assembly of the composite operators (14 GB per rank): see docs/amr.md, Known limitations.
+# Grid: base phi = 0.273 m (148 x 50 x 16), three refinement levels around the pipe: finest h = phi/8 =
+# 0.0341 m (D/h = 9.9 on the coated D = 0.3386 m). Measured (fsi run, 2 fluid ranks, 2 steps, quiet machine):
+# 637 184 leaf cells (118 400 / 43 776 / 142 464 / 406 656 per level) vs 60 620 800 for the uniform grid of
+# that spacing (1.05 %); 34 092 surface points; 7.5 Aitken iterations per step, ~12.5 s per step on 2 cores
+# (fluid 0.98 s per coupling iteration), ~52 s set-up: the full 20 s run projects to ~7 h. With
+# levels: 2 (D/h = 4.96): 247 256 cells vs 7 577 600 (3.3 %), ~8.5 s per step (on a loaded machine).
 # beta = D^2 f / nu ~ 1e4-1e5 here: the Stokes layer cannot be resolved, so the IB forces the normal velocity
 # only (no_penetration, with Breugem's retraction), which reproduces the potential-flow added mass
 # (docs/immersed_boundary.md) but not the viscous damping.
@@ -31,9 +30,9 @@ fluid:
   density: 1025.0                 # kg/m3
   viscosity: 1.62e-3              # Pa s
   domain: {lower: [-7.7057, 0.0, -2.1844], upper: [32.7057, 13.6525, 2.1844]}    # m
-  base_cells: [148, 50, 16]      # h0 = phi = 0.273 m; finest level phi / 4 = 0.0683 m (D/h = 4.96)
+  base_cells: [148, 50, 16]      # h0 = phi = 0.273 m; finest level phi / 8 = 0.0341 m (D/h = 9.9)
   boundaries: {x_min: outflow, x_max: outflow, y_min: wall, y_max: outflow, z_min: outflow, z_max: outflow}
-  refinement: {levels: 2, buffer_cells: 2, regrid_interval: 10, efficiency: 0.5, min_box_size: 4}
+  refinement: {levels: 3, buffer_cells: 2, regrid_interval: 10, efficiency: 0.5, min_box_size: 4}
   immersed_boundary: {surface: generated, forcing_iterations: 3, kernel: roma3, retraction: 0.3,
                       constraint: no_penetration}
   probes: [{name: above_probe, point: [16.0, 6.5, 0.0]}]
