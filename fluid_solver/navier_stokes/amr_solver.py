@@ -32,6 +32,8 @@ import scipy.sparse as sp
 from .advection import face_value
 from .amr import boxes as bx
 from .amr.composite_faces import SELF_OFFSETS, FaceValues, cross_offsets
+from .amr.composite_fluxes import InterfaceFluxes
+from .amr.composite_fluxes import laplacian as conservative_laplacian
 from .amr.composite_mac import CompositeMAC
 from .amr.composite_poisson import CompositePoisson
 from .amr.hierarchy import AMRHierarchy, build_hierarchy
@@ -52,6 +54,12 @@ PRESSURE_DEFAULTS = ("-ksp_type gmres -ksp_pc_side right -pc_type mg -mg_levels_
                      "-mg_levels_pc_type sor -mg_levels_ksp_max_it 1 -ksp_rtol 1e-10 "
                      "-ksp_norm_type unpreconditioned")
 VELOCITY_DEFAULTS = "-ksp_type gmres -ksp_pc_side right -pc_type jacobi -ksp_rtol 1e-10 -ksp_atol 1e-12"
+
+
+def _unit(a: int) -> np.ndarray:
+    e = np.zeros(3, dtype=np.int64)
+    e[a] = 1
+    return e
 
 
 def region_tags(regions, x0, base_dx, base_cells, levels: int) -> list:
@@ -164,6 +172,7 @@ class AMRNavierStokesSolver(NavierStokesSolver):
         self.face_range = [mac.face_range(d, self.rank) for d in range(3)]
         self.G, self.D, self.D_proj, self.L, self.L_bc, self.dir_mask, self.dir_val = [], [], [], [], [], [], []
         self._adv, self._cell_avg, self.face_dx = [], [], []
+        self.interface_fluxes, self._reflux = [], []
         for d in range(3):
             f_lo, f_hi = self.face_range[d]
             nf_own, nf_all = f_hi - f_lo, mac.n_faces(d)
@@ -172,8 +181,16 @@ class AMRNavierStokesSolver(NavierStokesSolver):
             Dflux = mac.divergence_flux_csr(d, r if r is not None else 0)
             self.D_proj.append(petsc_matrix(PETSc, comm, Dflux, csz, fsz))
             self.D.append(petsc_matrix(PETSc, comm, sp.diags(1.0 / self.volumes) @ Dflux, csz, fsz))
-            Lcsr, b = fv.laplacian(d, r)
+            fluxes = InterfaceFluxes(fv, d, r)
+            self.interface_fluxes.append(fluxes)
+            Lcsr, b = conservative_laplacian(fv, fluxes, d, r)
             self.L.append(petsc_matrix(PETSc, comm, Lcsr, fsz, fsz))
+            reflux = {}
+            for key, (rows, R, covered) in fluxes.reflux.items():
+                n_rows = int(self.mpi.allreduce(rows.size))
+                M = petsc_matrix(PETSc, comm, R, (rows.size, n_rows), fsz)
+                reflux[key] = (rows, M, covered, M.createVecLeft())
+            self._reflux.append((reflux, self.L[-1].createVecRight()))
             self.L_bc.append(b)
             level = mac.faces[d]["level"][f_lo:f_hi]
             self.face_dx.append(dxs[level])
@@ -191,7 +208,8 @@ class AMRNavierStokesSolver(NavierStokesSolver):
             # advection: u_d at the 12 offsets, and u_e (e != d) at 4 offsets each
             blocks = {}
             for c in range(3):
-                offs = SELF_OFFSETS if c == d else cross_offsets(d, c)
+                # u_d also at +-4 along d: the coarse-spacing flux of the stretched interface CVs
+                offs = SELF_OFFSETS + [tuple(4 * _unit(d)), tuple(-4 * _unit(d))] if c == d else cross_offsets(d, c)
                 W, k = fv.neighbour_matrix(d, c, offs, r)
                 n_c = mac.n_faces(c)
                 lo_c, hi_c = self.face_range[c]
@@ -246,7 +264,7 @@ class AMRNavierStokesSolver(NavierStokesSolver):
         for d in range(3):
             ud = state[d]
             Y = self._gathered(d, d)
-            Nd = np.zeros_like(ud)
+            flux = {}
             for e in range(3):
                 m2, m1, p1, p2 = Y[4 * e: 4 * e + 4]
                 if e == d:
@@ -254,11 +272,35 @@ class AMRNavierStokesSolver(NavierStokesSolver):
                 else:
                     Z = self._gathered(d, e)
                     vel_p, vel_m = 0.5 * (Z[0] + Z[1]), 0.5 * (Z[2] + Z[3])
-                flux_p = vel_p * face_value(m1, ud, p1, p2, vel_p, self.scheme)
-                flux_m = vel_m * face_value(m2, m1, ud, p1, vel_m, self.scheme)
-                Nd -= (flux_p - flux_m) / self.face_dx[d][:, e]
+                flux[(e, 1)] = vel_p * face_value(m1, ud, p1, p2, vel_p, self.scheme)
+                flux[(e, -1)] = vel_m * face_value(m2, m1, ud, p1, vel_m, self.scheme)
+            self._conservative_fluxes(d, ud, Y, flux)
+            Nd = np.zeros_like(ud)
+            length = self.interface_fluxes[d].length
+            for e in range(3):
+                Nd -= (flux[(e, 1)] - flux[(e, -1)]) / (self.face_dx[d][:, e] * (length if e == d else 1.0))
             N.append(Nd)
         return N
+
+    def _conservative_fluxes(self, d: int, ud, Y, flux) -> None:
+        """Stretched interface CVs take the coarse-spacing flux on their coarse side; coarse CV faces on an
+        interface take the overlap-weighted fine fluxes (amr/composite_fluxes.py). In place on `flux`."""
+        fl = self.interface_fluxes[d]
+        m2, p2, p4, m4 = Y[4 * d], Y[4 * d + 3], Y[12], Y[13]
+        rows = fl.stretch[-1]
+        if rows.size:
+            vel = 0.5 * (m2[rows] + ud[rows])
+            flux[(d, -1)][rows] = vel * face_value(m4[rows], m2[rows], ud[rows], p2[rows], vel, self.scheme)
+        rows = fl.stretch[1]
+        if rows.size:
+            vel = 0.5 * (ud[rows] + p2[rows])
+            flux[(d, 1)][rows] = vel * face_value(m2[rows], ud[rows], p2[rows], p4[rows], vel, self.scheme)
+        reflux, vec = self._reflux[d]
+        for (e, s_c), (rows, M, covered, out) in reflux.items():
+            vec.setArray(flux[(e, -s_c)])            # fine fluxes on the other side of the interface
+            M.mult(vec, out)
+            own = flux[(e, s_c)]
+            own[rows] = out.getArray(readonly=True) + (1.0 - covered) * own[rows]
 
     def cell_velocity(self) -> np.ndarray:
         """(owned leaf cells, 3) cell-centred velocity [m/s]."""
@@ -326,10 +368,20 @@ class AMRNavierStokesSolver(NavierStokesSolver):
             self.u[d].setArray(arr)
         self.p.setArray(p if self.config["projection"] == "incremental" else np.zeros_like(p))
 
+    def face_volumes(self, d: int) -> np.ndarray:
+        """(owned faces,) control-volume volume [m^3] of each face unknown of component d (the level's cell
+        volume; 1.5 x on the stretched interface faces, amr/composite_fluxes.py)."""
+        return np.prod(self.face_dx[d], axis=1) * self.interface_fluxes[d].length
+
+    def momentum(self) -> np.ndarray:
+        """(3,) total momentum rho sum_f V_f u_f [kg m/s] (conserved across levels by the refluxing)."""
+        local = np.array([float(self.face_volumes(d) @ self.u[d].getArray(readonly=True)) for d in range(3)])
+        from mpi4py import MPI
+        return self.rho * self.mpi.allreduce(local, op=MPI.SUM)
+
     def kinetic_energy(self) -> float:
         """0.5 rho sum_faces u^2 V_f [J] (V_f = the cell volume of the face's level)."""
-        local = sum(float(np.sum(self.u[d].getArray(readonly=True) ** 2 * np.prod(self.face_dx[d], axis=1)))
-                    for d in range(3))
+        local = sum(float(np.sum(self.u[d].getArray(readonly=True) ** 2 * self.face_volumes(d))) for d in range(3))
         from mpi4py import MPI
         return 0.5 * self.rho * float(self.mpi.allreduce(local, op=MPI.SUM))
 
@@ -549,6 +601,10 @@ class AMRNavierStokesSolver(NavierStokesSolver):
                 M.destroy(); v.destroy()
         for M, _, v in self._cell_avg:
             M.destroy(); v.destroy()
+        for reflux, vec in self._reflux:
+            vec.destroy()
+            for _, M, _, out in reflux.values():
+                M.destroy(); out.destroy()
         self.poisson.destroy()
 
     # -- output ------------------------------------------------------------------------------------------

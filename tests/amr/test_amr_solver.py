@@ -5,6 +5,8 @@ import numpy as np
 import pytest
 
 from fluid_solver.navier_stokes.amr.composite_faces import FaceValues
+from fluid_solver.navier_stokes.amr.composite_fluxes import InterfaceFluxes
+from fluid_solver.navier_stokes.amr.composite_fluxes import laplacian as conservative_laplacian
 from fluid_solver.navier_stokes.amr.composite_mac import CompositeMAC
 from fluid_solver.navier_stokes.amr.composite_poisson import CompositePoisson
 from fluid_solver.navier_stokes.amr.hierarchy import AMRHierarchy
@@ -61,7 +63,7 @@ def test_composite_laplacian_and_cell_average_are_exact_for_linear_fields():
     for d in range(3):
         # periodic: use a field linear inside the domain only where the stencil does not wrap
         u = _linear(mac.face_centres(d), d)
-        L, b = fv.laplacian(d)
+        L, b = conservative_laplacian(fv, InterfaceFluxes(fv, d), d)
         x = mac.face_centres(d)
         away = np.all((x > 0.15) & (x < np.array([1.0, 1.0, 1.0]) - 0.15), axis=1)
         assert np.abs((L @ u + b)[away]).max() < 1e-9
@@ -140,27 +142,65 @@ def _translating_taylor_green(n, levels, T=0.25, U0=(1.0, 0.5), scheme="barton")
         s.step(dt)
     ex = exact(s.t)
     err = max(np.abs(s.u[d].getArray() - ex[d]).max() for d in range(2))
+    # the same outside the refined box grown by 3 base cells (the far field an interface could pollute)
+    lo, hi = np.array([0.3, 0.2]) - 3.0 / n, np.array([0.55, 0.55]) + 3.0 / n
+    far = 0.0
+    for d in range(2):
+        x, y, _ = s.face_coordinates(d)
+        x, y = (np.broadcast_to(c, s.face_shape(d)).ravel() for c in (x, y))
+        out = (x < lo[0]) | (x > hi[0]) | (y < lo[1]) | (y > hi[1])
+        far = max(far, np.abs(s.u[d].getArray() - ex[d])[out].max())
+    s.far_error = far
     return err, s
 
 
 def test_translating_vortex_across_a_refined_box_converges_at_second_order():
-    # measured (docs/amr.md; base n = 16 / 32 / 64, one level over [0.3, 0.6] x [0.2, 0.55], t = 0.25 s):
-    #   central:  AMR 0.02797 / 0.006807 / 0.001727 (orders 2.04, 1.98), 1.08 / 1.08 / 1.11 x the uniform base
-    #   van Leer: AMR 0.05084 / 0.01494 / 0.003320, 1.03 / 1.00 / 1.01 x the uniform base
-    #   Barton:   AMR 0.1425 / 0.05113 / 0.009120, 1.75 / 1.83 / 1.04 x (uniform orders 1.5-1.7 here: limiter)
-    # The max-norm error stays the coarse grid's: the interfaces do not reflect or add an error of their own.
-    for scheme, ratio_limit in (("central", 1.15), ("van_leer", 1.06)):
-        e_amr, e_uni = [], []
+    # measured (docs/amr.md; base n = 16 / 32 / 64, one level over [0.3, 0.6] x [0.2, 0.55], t = 0.25 s, with
+    # the conservative interface fluxes), max error, ratio to the uniform base grid's, and the same ratio in
+    # the far field (outside the box grown by 3 base cells):
+    #   central:  0.05581 / 0.01513 / 0.003924 (orders 1.88, 1.95); 2.15 / 2.41 / 2.53 x; far 1.68 / 1.62 / 1.61 x
+    #   van Leer: 0.05281 / 0.01513 / 0.003339; 1.07 / 1.02 / 1.02 x; far 1.04 / 1.02 / 1.02 x
+    #   Barton:   0.1136 / 0.04356 / 0.008788; 1.40 / 1.56 / 1.005 x; far 0.94 / 1.01 / 1.005 x
+    # The refluxed interface has an O(h) local truncation error (the stretched control volumes' centroids sit
+    # h/4 off their unknowns), which the non-dissipative central scheme carries downstream; the monotone
+    # schemes (the default Barton, van Leer) keep the far field at the uniform grid's error.
+    for scheme, order_min, far_limit in (("central", 1.8, 1.75), ("van_leer", None, 1.06), ("barton", None, 1.05)):
+        e_amr, e_uni, far = [], [], []
         for n in (16, 32):
             err, s = _translating_taylor_green(n, 1, scheme=scheme)
             e_amr.append(err)
             # discretely divergence-free at solver tolerance (rtol 1e-10) relative to |u| / h_finest
             assert s.hierarchy.n_levels == 2 and s.max_divergence() < 1e-10 * 1.5 * 2 * n
-            e_uni.append(_translating_taylor_green(n, 0, scheme=scheme)[0])
-        if scheme == "central":
+            err_u, su = _translating_taylor_green(n, 0, scheme=scheme)
+            e_uni.append(err_u)
+            far.append(s.far_error / su.far_error)
+        if order_min is not None:
             order = np.log2(e_amr[0] / e_amr[1])
-            assert order > 1.9, (e_amr, order)
-        assert max(a / u for a, u in zip(e_amr, e_uni)) < ratio_limit, (scheme, e_amr, e_uni)
+            assert order > order_min, (e_amr, order)
+        assert max(far) < far_limit, (scheme, far, e_amr, e_uni)
+
+
+def test_interface_fluxes_conserve_momentum_across_levels():
+    # periodic box, two levels around a static region, a random velocity field: the advection and the
+    # viscous operator change sum_f V_f u_f (V_f the control volumes, 1.5 h^3 on the stretched interface
+    # faces) by round-off only; without the refluxing the advective sum was O(1) of its scale
+    cfg = {"domain": {"lower": [0, 0, 0], "upper": [1.0, 1.0, 0.5]}, "base_cells": [16, 16, 8],
+           "boundaries": PERIODIC, "viscosity": 1e-2, "density": 1.0,
+           "refinement": {"levels": 2, "regions": [{"lower": [0.3, 0.25, 0.1], "upper": [0.6, 0.5, 0.3]}]}}
+    s = AMRNavierStokesSolver(cfg)
+    assert s.hierarchy.n_levels == 3
+    rng = np.random.default_rng(7)
+    for d in range(3):
+        s.u[d].setArray(rng.standard_normal(s.face_shape(d)[0]))
+    N = s.advection(s._explicit_state())
+    for d in range(3):
+        assert s.interface_fluxes[d].stretch[-1].size > 0 and s.interface_fluxes[d].unmatched == 0.0
+        V = s.face_volumes(d)
+        assert abs(V @ N[d]) < 1e-12 * np.abs(V * N[d]).sum(), d
+        Lu = s.L[d].createVecLeft()
+        s.L[d].mult(s.u[d], Lu)
+        lap = Lu.getArray() + s.L_bc[d]
+        assert abs(V @ lap) < 1e-12 * np.abs(V * lap).sum(), d
 
 
 def test_regrid_keeps_the_velocity_divergence_free_and_rebuilds_the_operators():

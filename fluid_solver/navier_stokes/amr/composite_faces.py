@@ -19,16 +19,12 @@ recursion ends on unknowns; every call is vectorised over its query set.
 
 Built on it (rows = this rank's face unknowns of component d, columns = all face unknowns of a component):
 
-* `laplacian(d)` -> (L, b): L u + b is the 7-point Laplacian of u_d on every level [1/m^2 * (m/s)], rows
-  of prescribed (Dirichlet) faces empty with an explicit zero diagonal, as operators.laplacian_csr;
 * `neighbour_matrix(d, c, offsets)`: the values of component c at level-l face offsets from each face of d,
   stacked block by block, which the composite advection reads (advection on faces of all levels at once);
 * `cell_average(d)`: cell-centred u_d on the leaf cells (mean of the two faces along d).
 
-Advection and diffusion are per-level flux differences with these ghosts (as IBAMR's staggered
-integrator): mass is conserved exactly across levels by the composite MAC projection, momentum only to the
-interpolation's truncation error (staggered control volumes of two levels do not nest, so there is no
-exact refluxing for them).
+The viscous operator and the advective fluxes built on these values are made conservative across levels
+by amr/composite_fluxes.py (refluxing, stretched interface control volumes).
 """
 from __future__ import annotations
 
@@ -38,6 +34,7 @@ import scipy.sparse as sp
 from .cf_interp import quadratic_weights
 
 _CUBIC_MID = np.array([-1.0, 9.0, 9.0, -1.0]) / 16.0
+_PAD = 16          # ghost indices reach at most a few cells beyond a level's index space
 
 
 class FaceValues:
@@ -53,12 +50,23 @@ class FaceValues:
                        for s in (0, 1)] for a in range(3)] for d in range(3)]
 
     # -- the recursion ---------------------------------------------------------------------------------
-    def _entries(self, l: int, d: int, f: np.ndarray, depth: int = 0):
+    def _entries(self, l: int, d: int, f: np.ndarray, depth: int = 0, dedupe: bool = True):
         """(rows, cols, weights, const) with value(f[q]) = sum_{rows == q} w u_d[col] + const[q]."""
         if depth > 64:
             raise RuntimeError("composite face values: recursion did not end (hierarchy not nested?)")
         f = np.array(f, dtype=np.int64).reshape(-1, 3)
         m = f.shape[0]
+        if dedupe and m > 256:
+            # neighbour queries and coarse stencils repeat the same faces many times: solve each once
+            # (measured: 3x less set-up time on the seed spool's 6.4e5 cells)
+            span = self.h.levels[l].cells.astype(np.int64) + 2 * _PAD + 1
+            key = ((f[:, 0] + _PAD) * span[1] + (f[:, 1] + _PAD)) * span[2] + (f[:, 2] + _PAD)
+            _, first, inverse = np.unique(key, return_index=True, return_inverse=True)
+            if first.size < 0.8 * m:
+                r, c, w, k = self._entries(l, d, f[first], depth, dedupe=False)
+                W = sp.csr_matrix((w, (r, c)), shape=(first.size, self.mac.n_faces(d)))
+                W = W[inverse].tocoo()
+                return W.row.astype(np.int64), W.col.astype(np.int64), W.data, k[inverse]
         const = np.zeros(m)
         R, C, W = [np.zeros(0, np.int64)], [np.zeros(0, np.int64)], [np.zeros(0)]
         if m == 0:
@@ -213,43 +221,6 @@ class FaceValues:
         inv = np.empty_like(perm)
         inv[perm] = np.arange(perm.size)
         return W[inv], consts
-
-    def laplacian(self, d: int, rank: int | None = None):
-        """(L (owned faces of d x faces of d), b (owned,)) with L u + b the Laplacian [1/m^2 * m/s]."""
-        start, levels, idx = self.owned(d, rank)
-        n_own = levels.size
-        prescribed = self.mac.prescribed_faces(d)[start:start + n_own]
-        dx = np.stack([self.h.levels[l].dx for l in range(self.h.n_levels)])
-
-        def build(l, sel):
-            W, k = None, np.zeros(sel.size)
-            for e in range(3):
-                for s in (-1, 1):
-                    g = idx[sel].copy()
-                    g[:, e] += s
-                    We, ke = self.matrix(l, d, g)
-                    We = We / dx[l, e] ** 2
-                    W = We if W is None else W + We
-                    k += ke / dx[l, e] ** 2
-            return W, k
-
-        L, b = self._by_level(levels, build)
-        diag = -2.0 * np.sum(1.0 / dx[levels] ** 2, axis=1)
-        rows = np.arange(n_own)
-        L = (L + sp.csr_matrix((diag, (rows, start + rows)), shape=L.shape)).tocsr()
-        # prescribed rows: empty but for an explicit zero diagonal (I - c L then has 1 there)
-        keep = np.repeat(~prescribed, np.diff(L.indptr))
-        L = sp.csr_matrix((L.data * keep, L.indices, L.indptr), shape=L.shape)
-        L.eliminate_zeros()
-        # COO -> CSR keeps explicit zeros (sparse addition would drop them): every row has its diagonal,
-        # so I - c L forms in place in a parallel AIJ without new nonzeros
-        Lc = L.tocoo()
-        L = sp.coo_matrix((np.concatenate([Lc.data, np.zeros(n_own)]),
-                           (np.concatenate([Lc.row, rows]), np.concatenate([Lc.col, start + rows]))),
-                          shape=L.shape).tocsr()
-        L.sort_indices()
-        b[prescribed] = 0.0
-        return L, b
 
     def neighbour_matrix(self, d: int, c: int, offsets, rank: int | None = None):
         """(W, k) stacking, for each offset (3,) in `offsets`, the values of component c at face index
