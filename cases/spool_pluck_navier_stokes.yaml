@@ -6,8 +6,8 @@
 # Grid: base phi = 0.273 m (148 x 50 x 16), three refinement levels around the pipe: finest h = phi/8 =
 # 0.0341 m (D/h = 9.9 on the coated D = 0.3386 m). Measured (fsi run, 2 fluid ranks, 2 steps, quiet machine):
 # 637 184 leaf cells (118 400 / 43 776 / 142 464 / 406 656 per level) vs 60 620 800 for the uniform grid of
-# that spacing (1.05 %); 34 092 surface points; 7.5 Aitken iterations per step, ~12.5 s per step on 2 cores
-# (fluid 0.98 s per coupling iteration), ~52 s set-up: the full 20 s run projects to ~7 h. With
+# that spacing (1.05 %); 34 092 surface points; 7.7 Aitken iterations per step, ~11.3 s per step on 2 cores
+# (fluid 0.89 s per coupling iteration), ~45 s set-up: the full 20 s run projects to ~6.3 h. With
 # levels: 2 (D/h = 4.96): 247 256 cells vs 7 577 600 (3.3 %), ~8.5 s per step (on a loaded machine).
 # beta = D^2 f / nu ~ 1e4-1e5 here: the Stokes layer cannot be resolved, so the IB forces the normal velocity
 # only (no_penetration, with Breugem's retraction), which reproduces the potential-flow added mass

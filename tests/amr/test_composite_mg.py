@@ -28,8 +28,7 @@ def test_prolongation_reproduces_linear_fields_and_constants():
 def solve_with_options(PETSc, ksp, options, b):
     """Solve with `options` under a prefix of this KSP's own, removed again afterwards (PETSc's options
     database is small and shared); returns (converged reason, iterations)."""
-    prefix = f"amrksp{id(ksp)}_"
-    ksp.setOptionsPrefix(prefix)
+    prefix = ksp.getOptionsPrefix()       # set before configure_pcmg, so the mg_levels_* options apply
     opts = PETSc.Options()
     for k, v in options.items():
         opts.setValue(prefix + k, v)
@@ -49,6 +48,7 @@ def krylov(h, spec, options):
     mats, Ps, sizes = levels(h, bounds)
     lv = LeafNumbering(h)
     ksp = PETSc.KSP().create(comm=PETSc.COMM_WORLD)
+    ksp.setOptionsPrefix(f"amrksp{id(ksp)}_")
     pm = configure_pcmg(PETSc, ksp, mats, Ps, sizes)
     ns = PETSc.NullSpace().create(constant=True, comm=PETSc.COMM_WORLD)
     pm[0].setNullSpace(ns)
@@ -131,6 +131,7 @@ def krylov_pipe(PETSc, h, bounds, options, mode):
     mats, Ps, sizes = levels(h, bounds, mode=mode)
     lv = LeafNumbering(h)
     ksp = PETSc.KSP().create(comm=PETSc.COMM_WORLD)
+    ksp.setOptionsPrefix(f"amrksp{id(ksp)}_")
     pm = configure_pcmg(PETSc, ksp, mats, Ps, sizes)
     x = lv.centres()
     b = pm[0].createVecLeft()

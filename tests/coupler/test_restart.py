@@ -113,3 +113,18 @@ def test_immersed_boundary_restart(tmp_path):
     proc = run(case, again, *sets, restart=full)
     assert proc.returncode == 0, proc.stderr
     assert_same_history(full, again)
+
+
+def test_refined_immersed_boundary_restart(tmp_path):
+    """The same on a refined grid (one level around the body, regrids every 3 steps): the hierarchy is
+    rebuilt from the checkpointed surface points, so the restarted run continues bit for bit."""
+    sets = ["time.end=2.0", "output.checkpoint_interval=4", "fluid.base_cells=[16, 16, 1]",
+            "fluid.refinement={levels: 1, buffer_cells: 2, regrid_interval: 3}",
+            "structure.motion.amplitude=[0.004, 0.0, 0.0]"]
+    case = REPO / "cases" / "verification" / "oscillating_cylinder.yaml"
+    full, again = tmp_path / "full", tmp_path / "again"
+    proc = run(case, full, *sets)
+    assert proc.returncode == 0, proc.stderr
+    proc = run(case, again, *sets, restart=full)
+    assert proc.returncode == 0, proc.stderr
+    assert_same_history(full, again)
