@@ -68,7 +68,8 @@ class ImmersedBody:
             self.normals = surface_normals(self.surface, self.interface, kinematics)
         if self.operators is None or not np.array_equal(positions, self.positions):
             self.positions = positions
-            self.operators = BoxOperators.build(self.box, positions, self.surface.area, self.kernel, self.layout)
+            self.operators = BoxOperators.build(self.box, positions, self.surface.area, self.kernel, self.layout,
+                                                spreading=self.face_map is None)
             if self.face_map is not None:
                 self.operators = remap_faces(self.operators, self.face_map)
             self.inside = self._inside_domain(positions)

@@ -171,12 +171,14 @@ class BoxOperators:
 
     @classmethod
     def build(cls, box: StaggeredBox, positions: np.ndarray, areas: np.ndarray, kernel="roma3",
-              layout: str = "box") -> "BoxOperators":
+              layout: str = "box", spreading: bool = True) -> "BoxOperators":
         """Assemble J_d and S_d for Lagrangian points at `positions` (m, 3) [m] with area weights `areas`
         (m,) [m^2]. layout "box": face arrays of the whole box (grid convention: n + 1 faces along d, shared
         and periodic-duplicate faces included, S writes all copies); "owned": face arrays of the faces the
         box owns only (grid.py), as a solver storing each face once per rank (PETSc vectors) holds them;
-        then S_d is exactly J_d^T diag(dV_L) / dV."""
+        then S_d is exactly J_d^T diag(dV_L) / dV. spreading=False leaves S out (None): for a caller that
+        remaps J (remap_faces) and forms S from it, since the transpose over a large virtual box (a refined
+        grid's whole finest level) costs an index array of its size."""
         kernel = get_kernel(kernel)
         positions = np.array(positions, dtype=np.float64).reshape(-1, 3)
         areas = np.asarray(areas, dtype=np.float64).reshape(-1)
@@ -192,6 +194,9 @@ class BoxOperators:
             upper_is_wall = (box.hi[d] + 1 == box.domain_cells[d]) and not box.periodic[d]
             owns_all = upper_is_wall or layout == "owned"
             J.append(every if owns_all else _keep_columns(every, box.owned_face_mask(d).ravel()))
+            if not spreading:                       # remap_faces forms S from the remapped J
+                S.append(None)
+                continue
             spread = every.T.tocsr()                # columns of S_d are points: scale them by dV_L / dV
             spread.data *= scale[spread.indices]
             S.append(spread)                        # S_d = J_d^T diag(dV_L) / dV over all faces of the box
