@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
 from fluid_solver.navier_stokes.amr.composite_faces import FaceValues
 from fluid_solver.navier_stokes.amr.composite_fluxes import InterfaceFluxes
