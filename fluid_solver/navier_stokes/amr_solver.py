@@ -41,7 +41,7 @@ from .amr.leaves import LeafNumbering
 from .amr.regrid import RefinementConfig
 from .amr.tagging import merge_tags, surface_tags
 from .linear_solvers import KrylovSolver
-from .operators import petsc_matrix
+from .operators import petsc_matrix, poisson_operator
 from .solver import NavierStokesSolver, _mpi_max
 
 log = logging.getLogger(__name__)
@@ -126,20 +126,18 @@ class AMRNavierStokesSolver(NavierStokesSolver):
         hot = omega > ref.vorticity_threshold
         level = self.leaves.level_of()
         centres = self.leaves.centres()
+
+        def cells(L, sel):           # level-L indices of the leaves sel (by their centres)
+            return np.floor((centres[sel] - self.x0) / self.hierarchy.levels[L].dx).astype(np.int64)
+
         out = []
         for l in range(ref.levels):
-            parts = []
-            for L, shift in ((l, 0), (l + 1, 1)):
-                sel = hot & (level == L)
-                if L == l + 1 and L < ref.levels:
-                    continue                 # level L tags itself; only the finest level tags its parents
-                if sel.any():
-                    dx = self.hierarchy.levels[L].dx if L < self.hierarchy.n_levels else None
-                    if dx is None:
-                        continue
-                    idx = np.floor((centres[sel] - self.x0) / dx).astype(np.int64)
-                    parts.append(idx // 2 ** shift)
-            out.append(merge_tags(*parts) if parts else np.zeros((0, 3), dtype=np.int64))
+            parts = [np.zeros((0, 3), dtype=np.int64)]
+            if l < self.hierarchy.n_levels and (hot & (level == l)).any():
+                parts.append(cells(l, hot & (level == l)))
+            if l + 1 == ref.levels and l + 1 < self.hierarchy.n_levels and (hot & (level == l + 1)).any():
+                parts.append(cells(l + 1, hot & (level == l + 1)) // 2)
+            out.append(merge_tags(*parts))
         return out
 
     def _build_discretisation(self) -> None:
@@ -220,13 +218,8 @@ class AMRNavierStokesSolver(NavierStokesSolver):
             M = petsc_matrix(PETSc, comm, A, csz, fsz)
             self._cell_avg.append((M, k, M.createVecLeft()))
         self.cell_dx = np.repeat(dxs[lv.box_level], bx.volume(lv.boxes), axis=0)[c_lo:c_hi]
-        A = None
-        for d in range(3):
-            DG = self.D_proj[d].matMult(self.G[d])
-            A = DG if A is None else (A.axpy(1.0, DG) or A)
-        A.scale(-1.0)
-        self.poisson = A
-        self._setup_pressure_ksp(A)
+        self.poisson = poisson_operator(self.D_proj, self.G)     # flux form: -M of CompositePoisson
+        self._setup_pressure_ksp(self.poisson)
 
     def _setup_pressure_ksp(self, A) -> None:
         PETSc, comm = self.PETSc, self.comm
@@ -426,7 +419,6 @@ class AMRNavierStokesSolver(NavierStokesSolver):
         for cells)."""
         from .probes import interpolation_csr
         h = self.hierarchy
-        rows = []
         n_cols = self.mac.n_faces(d) if d is not None else self.leaves.n
         out = sp.lil_matrix((points.shape[0], n_cols))
         for i, x in enumerate(points):
@@ -448,8 +440,7 @@ class AMRNavierStokesSolver(NavierStokesSolver):
                 W, _ = self.face_values.matrix(level, d, idx)
             else:
                 W = self._cell_value_matrix(level, idx)
-            rows.append(sp.csr_matrix(row.data[None]) @ W)
-            out[i] = rows[-1]
+            out[i] = sp.csr_matrix(row.data[None]) @ W
         return out.tocsr()
 
     def _cell_value_matrix(self, l: int, idx) -> sp.csr_matrix:
@@ -465,7 +456,7 @@ class AMRNavierStokesSolver(NavierStokesSolver):
         return sp.csr_matrix((np.concatenate(W), (np.concatenate(R), np.concatenate(C))), shape=(idx.shape[0], lv.n))
 
     # -- regridding --------------------------------------------------------------------------------------
-    def _all(self, vec_or_array, owned_sizes=None) -> np.ndarray:
+    def _all(self, vec_or_array) -> np.ndarray:
         """The whole (all ranks) vector from this rank's part (rank-major numbering)."""
         a = np.asarray(vec_or_array.getArray(readonly=True) if hasattr(vec_or_array, "getArray") else vec_or_array)
         if self.size == 1:
@@ -576,14 +567,7 @@ class AMRNavierStokesSolver(NavierStokesSolver):
     def _reallocate_state(self) -> None:
         for v in list(self.u) + [self.p, self.phi, self._rhs_p, self._div] + self._ustar + self._rhs_u + self._tmp_f:
             v.destroy()
-        self.u = [self.G[d].createVecLeft() for d in range(3)]
-        self.p = self.G[0].createVecRight()
-        self.phi = self.p.duplicate()
-        self._rhs_p = self.p.duplicate()
-        self._div = self.p.duplicate()
-        self._ustar = [v.duplicate() for v in self.u]
-        self._rhs_u = [v.duplicate() for v in self.u]
-        self._tmp_f = [v.duplicate() for v in self.u]
+        self._allocate_vectors()
 
     def _destroy_operators(self) -> None:
         self.pressure_ksp.destroy()

@@ -26,6 +26,17 @@ def petsc_matrix(PETSc, comm, csr: sp.csr_matrix, row_sizes, col_sizes):
     return mat
 
 
+def poisson_operator(D, G):
+    """-sum_d D_d G_d as one PETSc matrix, formed by PETSc's product so it is exactly the projection's
+    operator (D: the divergence the projection's right-hand side uses)."""
+    A = None
+    for d in range(3):
+        DG = D[d].matMult(G[d])
+        A = DG if A is None else (A.axpy(1.0, DG) or A)
+    A.scale(-1.0)
+    return A
+
+
 def _shifted(idx, axis, delta):
     out = list(idx)
     out[axis] = idx[axis] + delta

@@ -28,7 +28,7 @@ from .initial_conditions import face_coordinates, initial_state, taylor_green
 from .grid import GHOSTS, Hierarchy, slab_bounds
 from .layout import Layout
 from .linear_solvers import KrylovSolver, init_petsc, parse_options
-from .operators import dirichlet_faces, divergence_csr, gradient_csr, laplacian_csr, petsc_matrix
+from .operators import dirichlet_faces, divergence_csr, gradient_csr, laplacian_csr, petsc_matrix, poisson_operator
 
 log = logging.getLogger(__name__)
 MAX_DENSE_COARSE_CELLS = 2048   # largest coarsest multigrid level solved densely (SVD)
@@ -104,14 +104,7 @@ class NavierStokesSolver:
         self._helmholtz_used = {}            # a0 -> last step that used it
 
         # --- state ----------------------------------------------------------------------------------
-        self.u = [self.G[d].createVecLeft() for d in range(3)]     # m/s on the faces of component d
-        self.p = self.G[0].createVecRight()                         # kinematic pressure, m^2/s^2
-        self.phi = self.p.duplicate()
-        self._rhs_p = self.p.duplicate()
-        self._div = self.p.duplicate()
-        self._ustar = [v.duplicate() for v in self.u]
-        self._rhs_u = [v.duplicate() for v in self.u]
-        self._tmp_f = [v.duplicate() for v in self.u]
+        self._allocate_vectors()
         self.u_prev = None        # numpy, owned faces, u^{n-1}
         self.N_prev = None        # numpy, owned faces, N(u^{n-1})
         self.dt_prev = None
@@ -154,13 +147,7 @@ class NavierStokesSolver:
             m, v = dirichlet_faces(lay, self.bounds, d)
             self.dir_mask.append(m)
             self.dir_val.append(v)
-        # Poisson operator -sum_d D_d G_d, formed by PETSc so it is exactly the projection's operator
-        A = None
-        for d in range(3):
-            DG = self.D[d].matMult(self.G[d])
-            A = DG if A is None else (A.axpy(1.0, DG) or A)
-        A.scale(-1.0)
-        self.poisson = A
+        A = self.poisson = poisson_operator(self.D, self.G)
         self.D_proj = self.D          # uniform volumes: the per-volume divergence has a constant left null space
         opts = cfg["linear_solvers"]
         self.pressure_ksp = KrylovSolver(PETSc, self.comm, "pressure", opts.get("pressure"),
@@ -183,6 +170,17 @@ class NavierStokesSolver:
                 self.pressure_ksp.options["pc_type"] = "gamg"
                 interps = coarse_ops = None
         self.pressure_ksp.set_operator(A, interps, coarse_ops)
+
+    def _allocate_vectors(self) -> None:
+        """The state and work vectors in the layout of G (again after a regrid on a refined grid)."""
+        self.u = [self.G[d].createVecLeft() for d in range(3)]     # m/s on the faces of component d
+        self.p = self.G[0].createVecRight()                         # kinematic pressure, m^2/s^2
+        self.phi = self.p.duplicate()
+        self._rhs_p = self.p.duplicate()
+        self._div = self.p.duplicate()
+        self._ustar = [v.duplicate() for v in self.u]
+        self._rhs_u = [v.duplicate() for v in self.u]
+        self._tmp_f = [v.duplicate() for v in self.u]
 
     def _after_state_allocated(self) -> None:
         self.exchange = GhostExchange(self.PETSc, self.layout, self.bounds, self.u)

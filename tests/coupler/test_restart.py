@@ -102,10 +102,7 @@ def test_solver_without_checkpoints_is_refused(tmp_path, write_case):
         proc.stdout + proc.stderr)
 
 
-def test_immersed_boundary_restart(tmp_path):
-    """Navier-Stokes with a moving immersed body (the oscillating cylinder, coarse): fluid state, body
-    kinematics history and operator counters all come back."""
-    sets = ["time.end=2.0", "output.checkpoint_interval=4", "fluid.base_cells=[32, 32, 2]"]
+def _restarted_cylinder_matches(tmp_path, sets):
     case = REPO / "cases" / "verification" / "oscillating_cylinder.yaml"
     full, again = tmp_path / "full", tmp_path / "again"
     proc = run(case, full, *sets)
@@ -113,18 +110,19 @@ def test_immersed_boundary_restart(tmp_path):
     proc = run(case, again, *sets, restart=full)
     assert proc.returncode == 0, proc.stderr
     assert_same_history(full, again)
+
+
+def test_immersed_boundary_restart(tmp_path):
+    """Navier-Stokes with a moving immersed body (the oscillating cylinder, coarse): fluid state, body
+    kinematics history and operator counters all come back."""
+    _restarted_cylinder_matches(tmp_path, ["time.end=2.0", "output.checkpoint_interval=4",
+                                           "fluid.base_cells=[32, 32, 2]"])
 
 
 def test_refined_immersed_boundary_restart(tmp_path):
     """The same on a refined grid (one level around the body, regrids every 3 steps): the hierarchy is
     rebuilt from the checkpointed surface points, so the restarted run continues bit for bit."""
-    sets = ["time.end=2.0", "output.checkpoint_interval=4", "fluid.base_cells=[16, 16, 1]",
-            "fluid.refinement={levels: 1, buffer_cells: 2, regrid_interval: 3}",
-            "structure.motion.amplitude=[0.004, 0.0, 0.0]"]
-    case = REPO / "cases" / "verification" / "oscillating_cylinder.yaml"
-    full, again = tmp_path / "full", tmp_path / "again"
-    proc = run(case, full, *sets)
-    assert proc.returncode == 0, proc.stderr
-    proc = run(case, again, *sets, restart=full)
-    assert proc.returncode == 0, proc.stderr
-    assert_same_history(full, again)
+    _restarted_cylinder_matches(tmp_path, ["time.end=2.0", "output.checkpoint_interval=4",
+                                           "fluid.base_cells=[16, 16, 1]",
+                                           "fluid.refinement={levels: 1, buffer_cells: 2, regrid_interval: 3}",
+                                           "structure.motion.amplitude=[0.004, 0.0, 0.0]"])

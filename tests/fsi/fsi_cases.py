@@ -2,6 +2,8 @@
 sections, and an in-process driver for a prescribed motion)."""
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 
@@ -66,18 +68,25 @@ def refined_overrides(cells_per_diameter: int, levels: int = 1, buffer_cells: in
             f"fluid.refinement={{levels: {levels}, buffer_cells: {buffer_cells}, regrid_interval: {regrid_interval}}}"]
 
 
-def cylinder_participant(cells_per_diameter: int, extra=(), steps_per_period: int = 100):
-    """(case, prescribed structure, immersed Navier-Stokes participant) of the oscillating-cylinder case."""
-    from pathlib import Path
+ROOT = Path(__file__).resolve().parents[2]
 
+
+def cylinder_case(cells_per_diameter: int, steps_per_period: int, box_diameters: float = 8.0, extra=()):
+    """(case, prescribed structure) of cases/verification/oscillating_cylinder.yaml at another resolution."""
     from coupler.case import load_case
-    from fluid_solver.navier_stokes.immersed import ImmersedNavierStokesParticipant
     from structure_solver.standins.prescribed import PrescribedMotion
 
-    root = Path(__file__).resolve().parents[2]
-    case = load_case(root / "cases" / "verification" / "oscillating_cylinder.yaml",
-                     cylinder_overrides(cells_per_diameter, steps_per_period) + list(extra))
+    case = load_case(ROOT / "cases" / "verification" / "oscillating_cylinder.yaml",
+                     cylinder_overrides(cells_per_diameter, steps_per_period, box_diameters) + list(extra))
     s = case["structure"]
     structure = PrescribedMotion(s["geometry"]["points"], s["geometry"]["element_length"],
                                  s["section"]["outer_diameter"], s["motion"]["amplitude"], s["motion"]["frequency"])
-    return case, structure, ImmersedNavierStokesParticipant(case["fluid"], case_dir=root)
+    return case, structure
+
+
+def cylinder_participant(cells_per_diameter: int, extra=(), steps_per_period: int = 100):
+    """(case, prescribed structure, immersed Navier-Stokes participant) of the oscillating-cylinder case."""
+    from fluid_solver.navier_stokes.immersed import ImmersedNavierStokesParticipant
+
+    case, structure = cylinder_case(cells_per_diameter, steps_per_period, extra=extra)
+    return case, structure, ImmersedNavierStokesParticipant(case["fluid"], case_dir=ROOT)

@@ -5,22 +5,15 @@ from pathlib import Path
 
 import numpy as np
 
-from coupler.case import load_case
 from fluid_solver.navier_stokes.immersed import ImmersedNavierStokesParticipant, build
-from fsi_cases import cylinder_overrides, run_prescribed
+from fsi_cases import cylinder_case, run_prescribed
 from stokes_reference import fit_force, stokes_coefficients
-from structure_solver.standins.prescribed import PrescribedMotion
 
 ROOT = Path(__file__).resolve().parents[2]
-CYLINDER = ROOT / "cases" / "verification" / "oscillating_cylinder.yaml"
 
 
 def cylinder(cells_per_diameter, steps_per_period, box_diameters=8.0, extra=()):
-    case = load_case(CYLINDER, cylinder_overrides(cells_per_diameter, steps_per_period, box_diameters) + list(extra))
-    s = case["structure"]
-    structure = PrescribedMotion(s["geometry"]["points"], s["geometry"]["element_length"],
-                                 s["section"]["outer_diameter"], s["motion"]["amplitude"], s["motion"]["frequency"])
-    return case, structure
+    return cylinder_case(cells_per_diameter, steps_per_period, box_diameters, extra)
 
 
 def test_coupling_iterations_are_pure_and_loads_conserve_force_and_moment():

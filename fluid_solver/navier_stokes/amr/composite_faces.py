@@ -203,7 +203,7 @@ class FaceValues:
         lo, hi = (0, self.mac.n_faces(d)) if rank is None else self.mac.face_range(d, rank)
         return lo, fc["level"][lo:hi], fc["idx"][lo:hi]
 
-    def _by_level(self, levels, build):
+    def by_level(self, levels, build):
         """Stack per-level blocks: build(l, sel) -> (csr rows for sel, const) in the row order of `levels`."""
         n_rows = levels.size
         blocks, consts = [], np.zeros(n_rows)
@@ -230,7 +230,7 @@ class FaceValues:
         for off in offsets:
             def build(l, sel, off=np.asarray(off, dtype=np.int64)):
                 return self.matrix(l, c, idx[sel] + off[None])
-            W, k = self._by_level(levels, build)
+            W, k = self.by_level(levels, build)
             if W is None:
                 W = sp.csr_matrix((0, self.mac.n_faces(c)))
             Ws.append(W); ks.append(k)

@@ -72,6 +72,7 @@ class InterfaceFluxes:
     """The refluxing data of component d for this rank's face unknowns (rank None: all).
 
     stretch[s]: local rows of fine faces on a d-interface whose coarse side is s (-1 below, +1 above);
+    stretched_all[s]: the same as a mask over all faces of d (every rank's);
     length: (owned,) CV length along d in units of h_d (1, or 1.5 where stretched);
     reflux[(e, s)]: (local coarse rows, R, covered) for the CV faces on side s along e of coarse unknowns
         on an interface: new flux = R @ (fine fluxes on side -s, a vector over all faces of d) + (1 - covered)
@@ -91,7 +92,8 @@ class InterfaceFluxes:
         self.length = np.ones(n_own)
         for s in (-1, 1):
             self.length[self.stretch[s]] = 1.5
-        stretched_all = {s: (codes_all[(d, s)] == GHOST) & (fc["level"] > 0) for s in (-1, 1)}
+        # over all faces of d (any rank): the coarse rows' fine partners may be stretched
+        self.stretched_all = stretched_all = {s: (codes_all[(d, s)] == GHOST) & (fc["level"] > 0) for s in (-1, 1)}
         self.reflux = {}
         self.unmatched = 0.0          # fine flux weight that found no coarse CV (diagnostic; 0 when tiled)
         for e in range(3):
@@ -172,25 +174,16 @@ def laplacian(fv, fluxes: InterfaceFluxes, d: int, rank: int | None = None):
 
     def gradient_flux(lv, ix, e, s, spacing=1):
         """s * (V(f + s spacing e) - u_f) / (spacing h_e) for faces (lv, ix): (W rows, const)."""
-        k_all = np.zeros(lv.size)
-        blocks, order = [], []
-        for l in np.unique(lv):
-            sel = np.nonzero(lv == l)[0]
-            off = np.zeros(3, dtype=np.int64)
-            off[e] = s * spacing
-            Wn, kn = fv.matrix(int(l), d, ix[sel] + off)
-            Wf, kf = fv.matrix(int(l), d, ix[sel])
-            scale = s / (spacing * dx[int(l), e])
-            blocks.append(scale * (Wn - Wf))
-            k_all[sel] = scale * (kn - kf)
-            order.append(sel)
-        if not blocks:
-            return sp.csr_matrix((0, n_all)), k_all
-        W = sp.vstack(blocks, format="csr")
-        perm = np.concatenate(order)
-        inv = np.empty_like(perm)
-        inv[perm] = np.arange(perm.size)
-        return W[inv], k_all
+        off = np.zeros(3, dtype=np.int64)
+        off[e] = s * spacing
+
+        def build(l, sel):
+            Wn, kn = fv.matrix(l, d, ix[sel] + off)
+            Wf, kf = fv.matrix(l, d, ix[sel])
+            scale = s / (spacing * dx[l, e])
+            return scale * (Wn - Wf), scale * (kn - kf)
+        W, k = fv.by_level(lv, build)
+        return (sp.csr_matrix((0, n_all)) if W is None else W), k
 
     fc = mac.faces[d]
     L = sp.csr_matrix((n_own, n_all))
@@ -211,7 +204,7 @@ def laplacian(fv, fluxes: InterfaceFluxes, d: int, rank: int | None = None):
                 Wf, kf = gradient_flux(fc["level"][fine], fc["idx"][fine], e, -s)
                 # fine faces that are stretched along d use the coarse-spacing gradient (e == d only)
                 if e == d:
-                    st = fluxes_stretched_global(fluxes, fine, -s)
+                    st = fluxes.stretched_all[-s][fine]
                     if st.any():
                         Ws, ks = gradient_flux(fc["level"][fine[st]], fc["idx"][fine[st]], e, -s, spacing=2)
                         Wf = _replace_rows(Wf, np.nonzero(st)[0], Ws)
@@ -235,20 +228,6 @@ def laplacian(fv, fluxes: InterfaceFluxes, d: int, rank: int | None = None):
     L.sort_indices()
     b[prescribed] = 0.0
     return L, b
-
-
-def fluxes_stretched_global(fluxes: InterfaceFluxes, faces: np.ndarray, s: int) -> np.ndarray:
-    """(len(faces),) bool: global face numbers of d that are stretched toward side s."""
-    fv, d = fluxes.fv, fluxes.d
-    fc = fv.mac.faces[d]
-    out = np.zeros(faces.size, dtype=bool)
-    lv = fc["level"][faces]
-    for l in np.unique(lv):
-        if l == 0:
-            continue
-        sel = np.nonzero(lv == l)[0]
-        out[sel] = classify(fv, int(l), d, fc["idx"][faces[sel]] + s * _unit(d)) == GHOST
-    return out
 
 
 def _replace_rows(W: sp.csr_matrix, rows: np.ndarray, new: sp.csr_matrix) -> sp.csr_matrix:
