@@ -111,6 +111,11 @@ class Case:
     def __getitem__(self, key):
         return self.data[key]
 
+    def input_error(self, exc: "CaseInputError") -> CaseError:
+        """A check's error located in this case file (file:line: key: message)."""
+        reporter = getattr(self, "_reporter", None)
+        return reporter.error(exc.key_path, str(exc)) if reporter else CaseError(f"{self.path}: {exc}", exc.key_path)
+
     def results_dir(self, output: str | None = None) -> Path:
         return Path(output) if output else Path(self.data["output"]["dir"])
 
@@ -325,6 +330,7 @@ def load_case(path, overrides=(), check_solvers: bool = True) -> Case:
     fill_defaults(schema, data)
     common_schema.check_semantics(data, reporter.error)
     case = Case(path=path, data=data, overrides=applied)
+    case._reporter = reporter
     if check_solvers:
         from coupler import registry
 

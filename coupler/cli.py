@@ -4,6 +4,7 @@
     fsi validate CASE [--set k=v]...              check the case, run nothing
     fsi launch CASE [--set k=v]... [--output DIR] print the mpiexec and srun --multi-prog commands
     fsi modes CASE [--output DIR]                 eigen-analysis of the structure in vacuum
+    fsi modes CASE --wet [--set k=v]... [--output DIR]   wet modes with the fluid's added-mass operator
     fsi postprocess DIR [--compare DIR2]          FRF, identified frequencies and damping, plots
     fsi surface CASE -o FILE.stl                  the immersed surface generated from the structure
 
@@ -40,8 +41,11 @@ def build_parser() -> argparse.ArgumentParser:
                    "checkpoint of a results folder (output.checkpoint_interval writes them)")
     _case_arguments(sub.add_parser("validate", help="check a case file"), output=False)
     _case_arguments(sub.add_parser("launch", help="print the MPMD command for clusters"))
-    p = sub.add_parser("modes", help="structure eigen-analysis in vacuum")
+    p = sub.add_parser("modes", help="structure eigen-analysis in vacuum, or in the case's fluid (--wet)")
     _case_arguments(p)
+    p.add_argument("--wet", action="store_true", help="wet modes: subspace iteration with the fluid's "
+                   "added-mass operator, an MPMD job of the case's three roles (writes wet_modes.json, "
+                   "wet_modes.vtu, wet_modes.png)")
     p = sub.add_parser("postprocess", help="pluck-test analysis of a results folder")
     p.add_argument("results", help="results folder of a run")
     p.add_argument("--compare", help="results folder of a second run (e.g. strip theory) for the table")
@@ -136,9 +140,43 @@ def cmd_run(args) -> int:
     return EXIT_OK
 
 
+def cmd_wet_modes(args) -> int:
+    """`fsi modes CASE --wet`: the MPMD job of coupler/wet_modes_run.py."""
+    from coupler import launcher
+    from coupler.case import CaseInputError
+    from coupler.wet_modes import check_wet_modes_case
+
+    case = load_case(args.case, args.overrides)
+    try:
+        check_wet_modes_case(case)
+    except CaseInputError as exc:
+        raise case.input_error(exc) from None
+    output = case.results_dir(args.output)
+    try:
+        mpi = launcher.detect_mpi()
+    except FileNotFoundError as exc:
+        print(f"fsi: {exc}", file=sys.stderr)
+        return EXIT_FAILED
+    cmd = launcher.mpiexec_command(case, case.path, output, args.overrides, mpi, coupler_args=["--wet-modes"])
+    output.mkdir(parents=True, exist_ok=True)
+    for name in ("wet_modes.json", "wet_modes.vtu", "wet_modes.png"):    # never leave a stale result
+        (output / name).unlink(missing_ok=True)
+    print(f"fsi: {case['case']}: wet modes with fluid {case['fluid']['solver']} "
+          f"({case['fluid']['ranks']} rank(s)), results in {output}", flush=True)
+    code, tail = launcher.run_mpmd(cmd, case["coupling"]["stop_timeout_s"])
+    if code != 0 or not (output / "wet_modes.json").exists():
+        reason = next((line for line in reversed(tail) if "wet modes failed" in line), None)
+        print(f"fsi: {case['case']}: wet modes failed: {reason or launcher.describe_abnormal_end(tail)}",
+              file=sys.stderr)
+        return EXIT_INPUT if code == EXIT_INPUT else EXIT_FAILED
+    return EXIT_OK
+
+
 def cmd_modes(args) -> int:
     from coupler.solver_api import SolverContext
 
+    if getattr(args, "wet", False):
+        return cmd_wet_modes(args)
     case = load_case(args.case, args.overrides)
     if case["structure"]["solver"] != "timoshenko":
         print(f"fsi: invalid input: {case.path}: structure.solver: `fsi modes` needs the timoshenko solver, "

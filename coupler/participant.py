@@ -20,7 +20,7 @@ import numpy as np
 
 from coupler import protocol, registry
 from coupler.case import CaseError, CaseInputError, load_case
-from coupler.solver_api import InterfaceDescription, RestartUnsupported, SolverContext
+from coupler.solver_api import AddedMassUnsupported, InterfaceDescription, RestartUnsupported, SolverContext
 
 
 class StopRequested(Exception):
@@ -163,6 +163,16 @@ class Participant:
             elif msg.kind == "restart":
                 self.read_checkpoint(msg.header["folder"])
                 self.reply("restarted", {"step": msg.header["step"]})
+            elif msg.kind == "added_mass":            # fsi modes --wet (coupler/wet_modes_run.py)
+                loads = np.asarray(self.solver.added_mass_loads(msg.arrays["accelerations"]), dtype=float)
+                if self.is_root:
+                    check_finite(loads, "the added-mass loads")
+                self.reply("added_mass_loads", {"statistics": self.solver.added_mass_statistics()},
+                           {"loads": loads})
+            elif msg.kind == "wet_start":
+                self.reply("wet_basis", {}, self.solver.wet_modes_start(msg.header["subspace"]))
+            elif msg.kind == "wet_step":
+                self.reply("wet_ritz", {}, self.solver.wet_modes_step(msg.arrays["loads"], msg.header["count"]))
             elif msg.kind == "finish":
                 summary = dict(self.solver.finalize(msg.header.get("status", "completed")) or {})
                 # rank 0's CPU time since it connected (start-up imports excluded)
@@ -239,7 +249,7 @@ def main(role: str, argv=None, factory=None) -> int:
                                      deadline=time.monotonic() + stop_timeout_s)
         return 1
     except Exception as exc:  # noqa: BLE001 - any failure must reach the coupler, not hang the run
-        input_error = isinstance(exc, (CaseInputError, RestartUnsupported))
+        input_error = isinstance(exc, (CaseInputError, RestartUnsupported, AddedMassUnsupported))
         reason = f"{type(exc).__name__}: {exc}" if not input_error else str(exc)
         if not input_error:
             detail = traceback.format_exc(limit=6)

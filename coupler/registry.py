@@ -1,8 +1,9 @@
 """Which solvers exist for each role, found through the solver packages' own registries.
 
 The coupler never imports solver numerics: a registry entry names, as "module:attribute" strings, the
-solver's JSON schema, its optional semantic `check(case)` and its factory `build(context)`; only the
-schema (plain data) is imported here, the factory only in the solver's own process.
+solver's JSON schema, its optional semantic `check(case)`, its factory `build(context)` and optionally its
+class (for capability checks before a launch); the schema (plain data) and the class are imported here, the
+factory only in the solver's own process.
 """
 from __future__ import annotations
 
@@ -34,6 +35,13 @@ def solver_check(role: str, name: str, case) -> None:
         check = getattr(importlib.import_module(module), attr, None)
         if check is not None:
             check(case)
+
+
+def solver_class(role: str, name: str):
+    """The solver's class if its entry names one ("class"), for capability checks before launch (e.g.
+    `supports_added_mass`); None otherwise (the check then happens in the solver's process)."""
+    ref = _entries(role)[name].get("class")
+    return _resolve(ref) if ref else None
 
 
 def solver_factory(role: str, name: str):

@@ -138,6 +138,18 @@ class RemoteSolver:
         return self._reply("finished").header.get("summary", {})
 
 
+def exchange_interface(postbox: Postbox, fluid: RemoteSolver, structure: RemoteSolver):
+    """The start of every job: the structure's interface (and initial kinematics) forwarded to the fluid.
+    Returns (interface, kinematics0 (n, 12), the structure's message, the fluid's `ready` message)."""
+    msg = structure._reply("interface")
+    kinematics0 = msg.arrays.pop("kinematics").reshape(-1, 12)
+    interface = InterfaceDescription.from_arrays(msg.header, msg.arrays)
+    header, arrays = interface.to_arrays()
+    arrays["kinematics"] = kinematics0
+    postbox.post_all("fluid", "interface", header, arrays)
+    return interface, kinematics0, msg, fluid._reply("ready")
+
+
 class Run:
     def __init__(self, case, results: Path, conn: protocol.Connection, restart: tuple | None = None):
         """restart: (checkpoint folder, coupler state) to continue from, or None."""
@@ -189,13 +201,7 @@ class Run:
         self.postbox = postbox
         fluid = RemoteSolver(postbox, "fluid", self.log)
         structure = RemoteSolver(postbox, "structure", self.log)
-        msg = structure._reply("interface")
-        kinematics0 = msg.arrays.pop("kinematics").reshape(-1, 12)
-        interface = InterfaceDescription.from_arrays(msg.header, msg.arrays)
-        header, arrays = interface.to_arrays()
-        arrays["kinematics"] = kinematics0
-        postbox.post_all("fluid", "interface", header, arrays)
-        ready = fluid._reply("ready")
+        interface, kinematics0, msg, ready = exchange_interface(postbox, fluid, structure)
         self.log(f"interface: {interface.n_nodes} nodes; fluid {case['fluid']['solver']} on "
                  f"{self.conn.sizes['fluid']} rank(s), structure {case['structure']['solver']} on "
                  f"{self.conn.sizes['structure']} rank(s)", echo=True)
@@ -294,6 +300,8 @@ def parse_args(argv):
     parser.add_argument("--results")
     parser.add_argument("--set", action="append", default=[], dest="overrides", metavar="KEY=VALUE")
     parser.add_argument("--restart", help="checkpoint folder, or a results folder (its latest checkpoint)")
+    parser.add_argument("--wet-modes", action="store_true",
+                        help="wet modal analysis instead of the time loop (`fsi modes --wet`)")
     return parser.parse_args(argv)
 
 
@@ -316,6 +324,10 @@ def main(argv=None) -> int:
         protocol.mpi().COMM_WORLD.Abort(EXIT_FAILED)
         return EXIT_FAILED
     results = Path(args.results) if args.results else case.results_dir()
+    if args.wet_modes:
+        from coupler.wet_modes_run import run_wet_modes_job
+
+        return run_wet_modes_job(case, results, conn)
     prepare_results(case, results)
     run = Run(case, results, conn, restart)
     run.write_summary("running")

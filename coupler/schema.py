@@ -88,6 +88,22 @@ CASE_SCHEMA = {
         "coupling": COUPLING,
         "fluid": {"type": "object"},        # replaced by the chosen solver's schema
         "structure": {"type": "object"},    # replaced by the chosen solver's schema
+        "wet_modes": {
+            "type": "object", "additionalProperties": False, "default": {},
+            "description": "`fsi modes --wet`: subspace iteration with the fluid's added-mass operator "
+                           "(docs/wet_modes.md)",
+            "properties": {
+                "modes": {"type": "integer", "minimum": 1, "maximum": 1000,
+                          "description": "wet modes reported (default: structure.modes, else 12)"},
+                "subspace": {"type": "integer", "minimum": 0, "maximum": 2000, "default": 0,
+                             "description": "basis vectors per iteration, each one fluid solve (0: modes + 8)"},
+                "tolerance": {"type": "number", "exclusiveMinimum": 0, "maximum": 0.1, "default": 1.0e-4,
+                              "description": "converged when no reported frequency changes by more than this "
+                                             "(relative) between two iterations"},
+                "max_iterations": {"type": "integer", "minimum": 1, "maximum": 100, "default": 6,
+                                   "description": "subspace iterations before giving up"},
+            },
+        },
         "output": {
             "type": "object", "additionalProperties": False, "default": {},
             "properties": {

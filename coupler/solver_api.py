@@ -31,6 +31,8 @@ KINEMATICS_FIELDS = {
 }
 #: name -> column slice of the loads array
 LOADS_FIELDS = {"force": slice(0, 3), "moment": slice(3, 6)}
+#: a mode's dominant direction, sent as its index in this tuple (arrays travel as numbers)
+MODE_DIRECTIONS = ("x", "y", "z", "torsion")
 
 
 @dataclass
@@ -94,6 +96,11 @@ class RestartUnsupported(NotImplementedError):
     """The solver cannot write or read checkpoints (an input error when a case asks for them)."""
 
 
+class AddedMassUnsupported(NotImplementedError):
+    """The fluid has no added-mass operator, or the structure no wet modal analysis (an input error of
+    `fsi modes --wet`)."""
+
+
 class StepSolver(abc.ABC):
     """Common life cycle of both roles."""
 
@@ -155,6 +162,28 @@ class StructureSolver(StepSolver):
     def solve(self, loads: np.ndarray) -> np.ndarray:
         """(n, 6) fluid loads at t + dt -> (n, 12) kinematics at t + dt, from the saved state."""
 
+    # -- wet modal analysis (optional; docs/wet_modes.md) ------------------------------------------------
+    def wet_modes_start(self, subspace: int) -> dict[str, np.ndarray]:
+        """Start the subspace iteration of the wet eigenproblem K x = w^2 (M + M_a) x on the first
+        `subspace` vacuum modes. Returns {"basis": (m, n, 6) interface shapes of the basis vectors
+        (node displacement [m] and rotation [rad] per unit modal coordinate: they are sent to the fluid as
+        accelerations), "vacuum_frequencies_hz": (m,)}."""
+        raise AddedMassUnsupported(f"{type(self).__name__} has no wet modal analysis")
+
+    def wet_modes_step(self, loads: np.ndarray, count: int) -> dict[str, np.ndarray]:
+        """One subspace iteration. `loads` (m, n, 6): the fluid's loads for the basis shapes taken as
+        accelerations from rest (so loads = -M_a x). Rayleigh-Ritz on the basis, then the basis is improved
+        by one inverse iteration. Returns {"frequencies_hz": (count,), "shapes": (count, n, 6),
+        "translational_shares": (count, 3), "direction": (count,) index into
+        MODE_DIRECTIONS, "vacuum_mode": (count,) 1-based index of the vacuum mode with
+        the largest mass-weighted share, "vacuum_share": (count,), "modal_added_mass": (m, m) in the
+        current basis (mass-normalised: fractions of the modal mass), "basis": (m, n, 6) the next basis}."""
+        raise AddedMassUnsupported(f"{type(self).__name__} has no wet modal analysis")
+
+    @classmethod
+    def supports_wet_modes(cls) -> bool:
+        return cls.wet_modes_start is not StructureSolver.wet_modes_start
+
 
 class FluidSolver(StepSolver):
     """Receives kinematics, returns loads. In a parallel fluid every rank holds the same object type;
@@ -168,6 +197,23 @@ class FluidSolver(StepSolver):
     @abc.abstractmethod
     def solve(self, kinematics: np.ndarray) -> np.ndarray:
         """(n, 12) interface kinematics at t + dt -> (n, 6) loads at t + dt, from the saved state."""
+
+    # -- added-mass operator (optional; docs/wet_modes.md) -----------------------------------------------
+    def added_mass_loads(self, accelerations: np.ndarray) -> np.ndarray:
+        """The fluid's reaction to interface accelerations from rest, in the configuration given to
+        `initialize`: accelerations (m, n, 6) -- m right-hand sides, per node linear [m/s^2] and angular
+        [rad/s^2] acceleration -- to loads (m, n, 6) [N, N m] on the structure (-M_a a for an added-mass
+        matrix M_a). Linear in the accelerations; the same answer on every call. A parallel fluid gets the
+        accelerations on every rank and returns the full loads on rank 0."""
+        raise AddedMassUnsupported(f"the fluid solver {type(self).__name__} has no added-mass operator")
+
+    def added_mass_statistics(self) -> dict:
+        """JSON-able figures of the operator's work so far (e.g. cells, solves, wall_time_s)."""
+        return {}
+
+    @classmethod
+    def supports_added_mass(cls) -> bool:
+        return cls.added_mass_loads is not FluidSolver.added_mass_loads
 
 
 @dataclass

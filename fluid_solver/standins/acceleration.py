@@ -54,6 +54,23 @@ class VelocityDrivenFluid(FluidSolver):
         self.n = interface.n_nodes
         self.history = VelocityHistory(kinematics[:, 6:9])
         self._last_velocity = kinematics[:, 6:9].copy()
+        self.initial_kinematics = np.array(kinematics, dtype=float).reshape(-1, 12)
+        self._operator_solves = 0
+
+    def added_mass_loads(self, accelerations: np.ndarray) -> np.ndarray:
+        """The analytic operator: `nodal_forces` at rest (zero velocity: no drag, no damping) in the initial
+        configuration, for each right-hand side (see FluidSolver.added_mass_loads)."""
+        accelerations = np.asarray(accelerations, dtype=float).reshape(-1, self.n, 6)
+        at_rest = self.initial_kinematics.copy()
+        at_rest[:, 6:12] = 0.0
+        loads = np.zeros_like(accelerations)
+        for j, a in enumerate(accelerations):          # m right-hand sides, each vectorised over the nodes
+            loads[j, :, 0:3] = self.nodal_forces(at_rest, a[:, 0:3])
+        self._operator_solves += accelerations.shape[0]
+        return loads
+
+    def added_mass_statistics(self) -> dict:
+        return {"cells": 0, "solves": int(self._operator_solves)}
 
     def begin_step(self, t: float, dt: float) -> None:
         self.dt = dt

@@ -13,6 +13,10 @@ class VacuumFluid(Stateless, FluidSolver):
     def solve(self, kinematics: np.ndarray) -> np.ndarray:
         return np.zeros((self.n, 6))
 
+    def added_mass_loads(self, accelerations: np.ndarray) -> np.ndarray:
+        """Vacuum: no added mass (wet modes = vacuum modes)."""
+        return np.zeros_like(np.asarray(accelerations, dtype=float).reshape(-1, self.n, 6))
+
 
 def build(context: SolverContext) -> VacuumFluid:
     return VacuumFluid()

@@ -54,6 +54,24 @@ class Oscillator(StructureSolver):
         energy = 0.5 * self.m * self.v @ self.v + 0.5 * self.k @ (self.x * self.x)
         return {"probes/body/displacement": self.x.copy(), "structure/energy": np.array(energy)}
 
+    def wet_modes_start(self, subspace: int) -> dict[str, np.ndarray]:
+        """Three translational DOFs: K = diag(k), M = m I; the node's rotations stay zero."""
+        import scipy.sparse as sp
+
+        from structure_solver.wet_modes import WetModalSubspace
+
+        def to_interface(X):
+            shapes = np.zeros((X.shape[1], 1, 6))
+            shapes[:, 0, 0:3] = X.T
+            return shapes
+
+        self._wet = WetModalSubspace(sp.diags(self.k), sp.diags(np.full(3, self.m)), to_interface,
+                                     lambda L: np.asarray(L)[:, 0, 0:3].T, subspace=min(subspace, 3))
+        return self._wet.start()
+
+    def wet_modes_step(self, loads: np.ndarray, count: int) -> dict[str, np.ndarray]:
+        return self._wet.step(loads, count)
+
     def checkpoint(self) -> dict:
         return {"x": self.x.copy(), "v": self.v.copy(), "a": self.a.copy()}
 

@@ -131,6 +131,22 @@ class TimoshenkoStructure(StructureSolver):
         self._steps = int(arrays["steps"])
         self._saved = self._trial = None
 
+    # -- wet modal analysis (structure_solver/wet_modes.py) ------------------------------------------------
+    def wet_modes_start(self, subspace: int) -> dict[str, np.ndarray]:
+        """Every beam node is an interface node and its 6 DOFs are (displacement, rotation): a DOF vector is
+        an interface shape reshaped, and nodal loads (force, moment) are DOF force vectors."""
+        from structure_solver.wet_modes import WetModalSubspace
+
+        n = self.beam.n_nodes
+        self._wet = WetModalSubspace(self.beam.K, self.beam.M,
+                                     to_interface=lambda X: np.ascontiguousarray(X.T).reshape(-1, n, 6),
+                                     from_interface=lambda L: np.asarray(L).reshape(-1, 6 * n).T,
+                                     subspace=subspace)
+        return self._wet.start()
+
+    def wet_modes_step(self, loads: np.ndarray, count: int) -> dict[str, np.ndarray]:
+        return self._wet.step(loads, count)
+
     def finalize(self, status: str) -> dict:
         return {"nodes": int(self.beam.n_nodes), "elements": int(self.beam.elements.shape[0]),
                 "integrator": self.config["integrator"], "steps": self._steps}
