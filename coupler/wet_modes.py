@@ -4,7 +4,8 @@ The coupler drives a subspace iteration between the two solvers, over the same i
 the structure proposes basis shapes (vacuum modes first), the fluid answers with its added-mass loads for
 those shapes taken as accelerations from rest, the structure does the Rayleigh-Ritz and improves the basis.
 It stops when the `wet_modes.modes` lowest frequencies change by less than `wet_modes.tolerance` (relative)
-between two iterations, or fails after `wet_modes.max_iterations`.
+between two iterations -- on the first pass, between the Ritz values of the whole basis and of its leading
+(modes + subspace) / 2 vectors -- or fails after `wet_modes.max_iterations`.
 
 `compute_wet_modes(fluid, structure, settings)` works on anything with the solver-API methods
 (`added_mass_loads`, `wet_modes_start`, `wet_modes_step`): the solver objects themselves (in-process, see
@@ -105,10 +106,14 @@ def compute_wet_modes(fluid, structure, settings: WetModesSettings, log=print, f
         if first_added_mass is None:
             first_added_mass = np.asarray(result["modal_added_mass"], dtype=float)
         history.append(frequencies)
-        change = np.inf if previous is None else float(np.max(np.abs(frequencies - previous) / frequencies))
+        if previous is None:      # the first pass: compare with the Ritz values of the basis's leading part
+            nested = np.asarray(result.get("nested_frequencies_hz", np.full_like(frequencies, np.inf)), float)
+            change, against = float(np.max(np.abs(nested - frequencies) / frequencies)), "a smaller basis"
+        else:
+            change, against = float(np.max(np.abs(frequencies - previous) / frequencies)), "the last iteration"
         log(f"wet modes: iteration {iteration}: {basis.shape[0]} fluid solves, f_1..f_{count} = "
-            f"{frequencies[0]:.5g} .. {frequencies[-1]:.5g} Hz, max relative change "
-            f"{'-' if previous is None else f'{change:.2e}'}")
+            f"{frequencies[0]:.5g} .. {frequencies[-1]:.5g} Hz, max relative change {change:.2e} against "
+            f"{against}")
         if change <= settings.tolerance:
             break
         previous = frequencies

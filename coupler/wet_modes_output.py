@@ -37,10 +37,26 @@ def write_vtu(path, interface, result) -> None:
         point_data[f"wet_mode_{k + 1}_rotation"] = np.ascontiguousarray(result.shapes[k, :, 3:6])
     elements = np.asarray(interface.elements, dtype=np.int64).reshape(-1, 2)
     cells = [("line", elements)] if len(elements) else [("vertex", np.arange(interface.n_nodes)[:, None])]
-    mesh = meshio.Mesh(points=np.asarray(interface.coordinates, dtype=float), cells=cells, point_data=point_data,
-                       field_data={"frequencies_hz": np.asarray(result.frequencies_hz, dtype=float),
-                                   "vacuum_mode": np.asarray(result.vacuum_mode, dtype=float)})
+    mesh = meshio.Mesh(points=np.asarray(interface.coordinates, dtype=float), cells=cells, point_data=point_data)
     meshio.write(str(path), mesh, file_format="vtu")
+    add_field_data(path, {"frequencies_hz": np.asarray(result.frequencies_hz, dtype=float),
+                          "vacuum_mode": np.asarray(result.vacuum_mode, dtype=float)})
+
+
+def add_field_data(path, arrays: dict) -> None:
+    """Put whole-dataset arrays into a .vtu as VTK FieldData (meshio writes point and cell data only)."""
+    import xml.etree.ElementTree as ET
+
+    tree = ET.parse(path)
+    grid = tree.getroot().find("UnstructuredGrid")
+    field = ET.Element("FieldData")
+    for name, values in arrays.items():
+        values = np.asarray(values, dtype=np.float64).ravel()
+        array = ET.SubElement(field, "DataArray", type="Float64", Name=name, NumberOfTuples=str(values.size),
+                              format="ascii")
+        array.text = " ".join(repr(float(v)) for v in values)
+    grid.insert(0, field)
+    tree.write(path, xml_declaration=True, encoding="utf-8")
 
 
 def plot_shapes(path, interface, result) -> None:

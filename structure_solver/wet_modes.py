@@ -11,7 +11,9 @@ cost one fluid solve per interface DOF; subspace iteration (Bathe's method) need
              X_{k+1} = orth_M( (K - s M)^-1 (M Z - F Q) )            (one inverse iteration of (M + A) Z)
 
 The Ritz values are upper bounds that decrease monotonically; mode i converges like (w_i / w_{m+1})^2 per
-iteration. Starting from the vacuum modes is what makes it fast: where the added mass is nearly
+iteration. Each step also returns the Ritz values of the leading (count + m) / 2 basis vectors: where they
+already agree with the full basis's, more vectors would change nothing and the coupler can stop after one
+fluid pass. Starting from the vacuum modes is what makes it fast: where the added mass is nearly
 proportional to the structural mass (a uniform pipe) the first Rayleigh-Ritz is already close.
 
 Structure solvers give this class their K, M (sparse, DOF space) and the map between DOF vectors and
@@ -66,6 +68,10 @@ class WetModalSubspace:
         M_r = 0.5 * (M_r + M_r.T)
         lam, Q = sla.eigh(K_r, M_r + A_r)
         count = int(min(count, m))
+        # the same Rayleigh-Ritz on the leading part of the basis: its Ritz values bound the full basis's from
+        # above, and how far apart they are estimates what more basis vectors would still change
+        nested = max(count, (count + m) // 2)
+        lam_nested = sla.eigh(K_r[:nested, :nested], (M_r + A_r)[:nested, :nested], eigvals_only=True)
         Z = X @ Q                                                      # (M + A)-orthonormal Ritz vectors
         # next basis: one inverse iteration (K - s M)^-1 (M + A) Z, M-orthonormalised
         Y = self._lu.solve(M @ Z - F @ Q)
@@ -78,6 +84,7 @@ class WetModalSubspace:
         weights = coefficients**2 / np.maximum(np.sum(coefficients**2, axis=0), 1e-300)
         omega2 = np.clip(lam[:count], 0.0, None)
         return {"frequencies_hz": np.sqrt(omega2) / (2 * np.pi),
+                "nested_frequencies_hz": np.sqrt(np.clip(lam_nested[:count], 0.0, None)) / (2 * np.pi),
                 "shapes": self.to_interface(shapes_dof),
                 "translational_shares": shares,
                 "direction": np.array([MODE_DIRECTIONS.index(d) for d in dominant_direction(shares)]),

@@ -28,6 +28,11 @@ IMMERSED_BOUNDARY_PROPERTIES = {
                 "description": "distance between Lagrangian points, in grid spacings h of the finest level"},
     "constraint": {"enum": ["no_slip", "no_penetration"], "default": "no_slip",
                    "description": "no_slip: force all velocity components; no_penetration: only the normal one"},
+    "operator_rtol": {"type": "number", "exclusiveMinimum": 0.0, "maximum": 0.1, "default": 1.0e-4,
+                      "description": "added-mass operator (`fsi modes --wet`): relative residual of the "
+                                     "normal equations (CGLS) of the impulsive projection"},
+    "operator_max_iterations": {"type": "integer", "minimum": 1, "default": 500,
+                                "description": "added-mass operator: CGLS iterations per right-hand side (two pressure solves each)"},
     "viscous_forcing": {"enum": ["implicit", "explicit"], "default": "explicit",
                         "description": "implicit: each forcing iteration's velocity change goes through the "
                                        "implicit viscous operator (the force is part of the viscous step); "

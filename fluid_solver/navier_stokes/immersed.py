@@ -23,7 +23,7 @@ import logging
 
 import numpy as np
 
-from coupler.solver_api import KINEMATICS_FIELDS, InterfaceDescription, SolverContext
+from coupler.solver_api import KINEMATICS_FIELDS, AddedMassUnsupported, InterfaceDescription, SolverContext
 
 from .participant import NavierStokesParticipant
 from .schema import SCHEMA as _NS_SCHEMA
@@ -113,6 +113,7 @@ class ImmersedNavierStokesParticipant(NavierStokesParticipant):
         self._kin_trial = None      # of the last solve
         self._saved_kin = None
         self.slip = []              # per committed step: max slip after the forcing [m/s]
+        self._added_mass = None     # the impulsive-projection operator, built on first use
         self.viscous_forcing = (config.get("immersed_boundary") or {}).get("viscous_forcing", "explicit")
         self.inlet = config.get("inlet_profile")
         if self.inlet is not None:
@@ -143,6 +144,36 @@ class ImmersedNavierStokesParticipant(NavierStokesParticipant):
                      self.body.surface.area.size, self.n_nodes, self.body.kernel.name, self.body.forcing_iterations,
                      self.body.constraint)
         self._write_fields()
+
+    # -- the added-mass operator (added_mass.py) -----------------------------------------------------------
+    def added_mass_loads(self, accelerations: np.ndarray) -> np.ndarray:
+        """Loads for interface accelerations from rest with the body where `initialize` put it: the
+        impulsive projection with the immersed boundary (see added_mass.py)."""
+        if self.body is None:
+            raise AddedMassUnsupported("the navier_stokes added-mass operator needs an immersed body: "
+                                       "fluid.immersed_boundary and a structure with interface nodes")
+        if self._added_mass is None:
+            from .added_mass import ImpulsiveAddedMass
+            from ..immersed_boundary.case_setup import immersed_boundary_config
+
+            ib = immersed_boundary_config(self.config)
+            self.body.move(self._kin_now)
+            self._added_mass = ImpulsiveAddedMass(self.solver, self.body, self._kin_now, ib["operator_rtol"],
+                                                  ib["operator_max_iterations"])
+        return self._added_mass.loads(accelerations)
+
+    def added_mass_statistics(self) -> dict:
+        op = self._added_mass
+        s = self.solver
+        cells = s.cell_counts()["cells"] if self.refined else int(np.prod(s.layout.cells))
+        if op is None:
+            return {"cells": cells, "solves": 0, "wall_time_s": 0.0}
+        its = np.asarray(op.iterations, dtype=float)
+        return {"cells": cells, "solves": int(op.solves), "right_hand_sides": int(its.size),
+                "cgls_iterations_mean": float(its.mean()) if its.size else 0.0,
+                "pressure_iterations_mean": op.pressure_iterations / max(op.solves, 1),
+                "lagrangian_points": int(self.body.surface.area.size), "constraint": self.body.constraint,
+                "wall_time_s": round(op.wall_time_s, 3)}
 
     def _forcing_hook(self, solver, u_star, dt, a0) -> None:
         """Multi-direct forcing of u* (owned faces) with the forcing time step 1/a0, each iteration's
