@@ -69,9 +69,13 @@ def _strip_theory_added_mass_matrix(case, beam):
 
 
 def test_subspace_iteration_equals_the_dense_wet_eigenproblem_on_the_seed_spool(tmp_path):
-    """Converged Ritz values are the eigenvalues of the full pencil (K, M + A): the first 12 within the
-    iteration's tolerance 1e-4 (measured: 2 iterations, within 3e-7)."""
+    """Converged Ritz values are the eigenvalues of the full pencil (K, M + A). With the default tolerance
+    one fluid pass over the 20 vacuum modes suffices (its nested check: 9e-6); with 1e-9 the inverse
+    iteration runs and must converge to the dense solution (measured: 5 iterations)."""
     case = load_case(SPOOL)
+    quick = run_wet_modes(case, None, log=lambda line: None)
+    assert len(quick.iterations) == 1
+    case = load_case(SPOOL, ["wet_modes.tolerance=1e-9"])
     result = run_wet_modes(case, None, log=lambda line: None)
     from structure_solver.timoshenko.model import Beam
 
@@ -81,8 +85,9 @@ def test_subspace_iteration_equals_the_dense_wet_eigenproblem_on_the_seed_spool(
     shift = -1.0
     mu = sla.eigh(M + A, K - shift * (M + A), eigvals_only=True)
     dense = np.sort(np.sqrt(shift + 1.0 / mu[-12:]) / (2 * np.pi))
-    assert np.max(np.abs(result.frequencies_hz / dense - 1)) < 1e-4, (result.frequencies_hz, dense)
-    assert len(result.iterations) <= 3
+    assert np.max(np.abs(quick.frequencies_hz / dense - 1)) < 1e-4, (quick.frequencies_hz, dense)
+    assert np.max(np.abs(result.frequencies_hz / dense - 1)) < 1e-8, (result.frequencies_hz, dense)
+    assert 2 <= len(result.iterations) <= 6
     assert np.all(np.diff(result.frequencies_hz) >= 0)
     # Ritz values never increase between iterations (Rayleigh-Ritz on an improved subspace)
     first, last = result.iterations[0], result.iterations[-1]
