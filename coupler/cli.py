@@ -48,7 +48,8 @@ def build_parser() -> argparse.ArgumentParser:
                    "wet_modes.vtu, wet_modes.png)")
     p = sub.add_parser("postprocess", help="pluck-test analysis of a results folder")
     p.add_argument("results", help="results folder of a run")
-    p.add_argument("--compare", help="results folder of a second run (e.g. strip theory) for the table")
+    p.add_argument("--compare", help="results folder of a second run (e.g. strip theory) for the table, or "
+                   "wet_modes.json (or its folder) of `fsi modes --wet` for the wet eigen-analysis column")
     p.add_argument("--band", type=float, metavar="HZ", help="analyse modes below this frequency only [Hz]")
     p.add_argument("--method", choices=["era", "lsce"], default="era",
                    help="candidate pole finder before the maximum-likelihood fit (default era)")
@@ -196,12 +197,20 @@ def cmd_postprocess(args) -> int:
         print(f"fsi: invalid input: {results}: no history.h5 here (not a results folder of `fsi run`)",
               file=sys.stderr)
         return EXIT_INPUT
-    if args.compare and not (Path(args.compare) / "history.h5").exists():
-        print(f"fsi: invalid input: --compare {args.compare}: no history.h5 there", file=sys.stderr)
-        return EXIT_INPUT
+    compare, wet = getattr(args, "compare", None), None
+    if compare:
+        from postprocess.report import load_wet_modes
+
+        wet = load_wet_modes(compare)
+        if wet is not None:                      # --compare names wet modes: the wet eigen-analysis column
+            compare, wet = None, Path(compare)
+        elif not (Path(compare) / "history.h5").exists():
+            print(f"fsi: invalid input: --compare {compare}: neither a results folder (no history.h5 there) "
+                  f"nor wet modes (no wet_modes.json)", file=sys.stderr)
+            return EXIT_INPUT
     import postprocess
 
-    out = postprocess.run(results, compare=Path(args.compare) if args.compare else None,
+    out = postprocess.run(results, compare=Path(compare) if compare else None, wet=wet,
                           method=getattr(args, "method", "era"), band_hz=getattr(args, "band", None))
     table = out.get("table") if isinstance(out, dict) else None
     if table:

@@ -125,6 +125,7 @@ def compute_wet_modes(fluid, structure, settings: WetModesSettings, log=print, f
     stats = dict(fluid.added_mass_statistics() or {})
     stats.setdefault("solves", int(sum(1 for _ in history) * basis.shape[0]))
     stats["wall_time_s"] = round(fluid_time, 3)
+    stats["solver"] = fluid_name
     stats["total_wall_time_s"] = round(time.perf_counter() - wall0, 3)
     return WetModes(
         frequencies_hz=np.asarray(result["frequencies_hz"], dtype=float),

@@ -6,7 +6,7 @@ from pathlib import Path
 
 from .analysis import analyse
 from .plots import plot_displacement, plot_frf
-from .report import frequencies_document, frequency_table, load_modes
+from .report import frequencies_document, frequency_table, load_modes, load_wet_modes
 
 
 def compare_modes(compare) -> list | None:
@@ -20,26 +20,31 @@ def compare_modes(compare) -> list | None:
     return analyse(compare).modes
 
 
-def run(results_dir, compare=None, method: str = "era", band_hz: float | None = None) -> dict:
+def run(results_dir, compare=None, method: str = "era", band_hz: float | None = None, wet=None) -> dict:
     """Write frequencies.json, frequencies.md, frf.png and displacement.png into `results_dir`.
 
     compare: a second results folder whose frequencies fill the table's strip-theory column.
+    wet: wet_modes.json of `fsi modes --wet` (file or folder) for the wet eigen-analysis column; default:
+    the one in `results_dir`, if any.
     Returns the frequencies.json content plus "table" (text, for the CLI) and "files" (paths written).
     """
     folder = Path(results_dir)
     analysis = analyse(folder, method=method, band_hz=band_hz)
     cmp = compare_modes(compare)
+    wet_modes = load_wet_modes(wet if wet is not None else folder)
     doc = frequencies_document(analysis)
     if compare is not None:
         doc["compare"] = {"folder": str(compare), "frequencies_hz": [m["frequency_hz"] for m in cmp]}
+    if wet_modes is not None:
+        doc["wet_modes_hz"] = wet_modes["frequencies_hz"]
     files = {"frequencies.json": folder / "frequencies.json", "frequencies.md": folder / "frequencies.md",
              "frf.png": folder / "frf.png", "displacement.png": folder / "displacement.png"}
     files["frequencies.json"].write_text(json.dumps(doc, indent=2, ensure_ascii=False))
-    files["frequencies.md"].write_text(frequency_table(analysis, cmp, markdown=True))
+    files["frequencies.md"].write_text(frequency_table(analysis, cmp, markdown=True, wet=wet_modes))
     plot_frf(analysis, files["frf.png"])
     plot_displacement(analysis, files["displacement.png"])
     result = dict(doc)
-    result["table"] = frequency_table(analysis, cmp)
+    result["table"] = frequency_table(analysis, cmp, wet=wet_modes)
     result["files"] = {k: str(v) for k, v in files.items()}
     return result
 

@@ -131,7 +131,31 @@ def pairing_warnings(analysis: Analysis) -> list:
     return out
 
 
-def table_rows(analysis: Analysis, compare_modes=None, compare_label="strip theory"):
+def load_wet_modes(path) -> dict | None:
+    """wet_modes.json of `fsi modes --wet` (a file, or a folder holding one), or None."""
+    path = Path(path)
+    path = path / "wet_modes.json" if path.is_dir() else path
+    if path.name != "wet_modes.json" or not path.is_file():
+        return None
+    return json.loads(path.read_text())
+
+
+def wet_by_vacuum(wet: dict | None, vac: list) -> dict:
+    """{vacuum row index: [wet frequencies]}: each wet mode goes to the row of the vacuum mode it grew
+    from (its `vacuum_mode`, matched by frequency: rows merge repeated eigenvalues)."""
+    if not wet:
+        return {}
+    vacuum = wet["vacuum_frequencies_hz"]
+    out: dict = {}
+    for mode in wet["modes"]:
+        f_vac = vacuum[mode["vacuum_mode"] - 1]
+        j = int(np.argmin([abs(v[0] - f_vac) for v in vac])) if vac else None
+        if j is not None and abs(vac[j][0] - f_vac) <= REPEATED_RELATIVE * f_vac + 1e-12:
+            out.setdefault(j, []).append(float(mode["frequency_hz"]))
+    return out
+
+
+def table_rows(analysis: Analysis, compare_modes=None, compare_label="strip theory", wet=None):
     """(header, rows): mode number, vacuum f, this run's f, ratio, damping, 1σ, confidence, compare f,
     compare ratio. Pairing (`pairing.py`): by frequency ratio and direction of motion; a vacuum run
     against its own eigenvalues with the common factor 1. Rows in vacuum order; unpaired modes of this
@@ -144,6 +168,9 @@ def table_rows(analysis: Analysis, compare_modes=None, compare_label="strip theo
     header = ["mode", "vacuum f [Hz]", f"{label} f [Hz]", "ratio", "damping ζ [%]", "1σ f [Hz]", "confidence"]
     if compare_modes is not None:
         header += [f"{compare_label} f [Hz]", f"{compare_label} / this run"]
+    wet_rows = wet_by_vacuum(wet, vac)
+    if wet:
+        header += ["wet eigen f [Hz]", "wet / vacuum", "this run / wet"]
     ratios = [here[i] / vac[j][0] for i, j in to_vac.items()]
     typical = float(np.median(ratios)) if ratios else 1.0
     entries = [((vac[to_vac[i]][0] if i in to_vac else f / typical), i, to_vac.get(i)) for i, f in enumerate(here)]
@@ -167,13 +194,20 @@ def table_rows(analysis: Analysis, compare_modes=None, compare_label="strip theo
         if compare_modes is not None:
             f_cmp = cmp[to_cmp[i]]["frequency_hz"] if i is not None and i in to_cmp else None
             row += [_fmt(f_cmp, 4), _fmt(f_cmp / f_here if f_cmp and f_here else None, 3)]
+        if wet:
+            f_wet = wet_rows.get(j) if j is not None else None
+            text = "—" if not f_wet else " / ".join(_fmt(f, 4) for f in sorted(set(round(f, 4) for f in f_wet)))
+            lowest = min(f_wet) if f_wet else None
+            row += [text, _fmt(lowest / f_vac if lowest and f_vac else None, 3),
+                    _fmt(f_here / lowest if f_here and lowest else None, 3)]
         rows.append(row)
     return header, rows
 
 
-def frequency_table(analysis: Analysis, compare_modes=None, markdown=False) -> str:
-    """The seed-paper Table 3 layout as text (markdown=True: a GitHub markdown table)."""
-    header, rows = table_rows(analysis, compare_modes)
+def frequency_table(analysis: Analysis, compare_modes=None, markdown=False, wet=None) -> str:
+    """The seed-paper Table 3 layout as text (markdown=True: a GitHub markdown table); `wet`: the
+    wet_modes.json content of `fsi modes --wet` for the wet eigen-analysis column."""
+    header, rows = table_rows(analysis, compare_modes, wet=wet)
     notes = [f"case {analysis.record.case_name}: record {analysis.time_s[-1] - analysis.time_s[0] + analysis.dt_s:.2f} s, "
              f"FFT bin {1.0 / (analysis.time_s[-1] - analysis.time_s[0] + analysis.dt_s):.3f} Hz; "
              f"{analysis.probes[next(iter(analysis.probes))].excitation_note}.",
@@ -182,6 +216,9 @@ def frequency_table(analysis: Analysis, compare_modes=None, markdown=False) -> s
              "×2 = repeated eigenvalue (one pole in any response)."]
     if not analysis.record.vacuum_modes:
         notes.append("No modes.json in the results folder: vacuum column empty.")
+    if wet:
+        notes.append(f"Wet eigen-analysis: `fsi modes --wet` with the {wet.get('fluid', {}).get('solver', 'case')} "
+                     "fluid's added-mass operator, paired through the vacuum mode each wet mode grew from.")
     notes += [f"WARNING: {w}" for w in analysis.warnings + pairing_warnings(analysis)]
     if markdown:
         lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
