@@ -82,3 +82,27 @@ def test_a_fluid_without_a_body_has_no_operator():
     fluid.initialize(InterfaceDescription.empty(), np.zeros((0, 12)))
     with pytest.raises(AddedMassUnsupported, match="immersed body"):
         fluid.added_mass_loads(np.zeros((1, 0, 6)))
+
+
+def test_cylinder_near_the_seabed_has_the_exact_potential_flow_added_mass():
+    """e/D = 0.25 above a wall, D/h = 16, box 12 D: exact (bipolar coordinates) 1.2588, DNV-RP-F105 1.3911.
+    Measured 1.2615 (+0.22 %; the sweep e/D = 0.1...2 is within +0.8 %, benchmarks/verify_wall_added_mass.py).
+    Bound 1 %: the far-field check at e/D = 4 shows the box and the immersed boundary together add +0.9 %."""
+    import sys
+
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    from verify_wall_added_mass import dnv_added_mass, exact_added_mass, operator_added_mass
+
+    # the closed form against the successive images summed directly (each doublet's image in the mirror
+    # cylinder: at the inverse point, strength times (a / distance)^2), and the first image far away
+    for gap in (0.01, 0.25, 1.0):
+        d, position, strength, total = 0.5 + gap, 0.0, 1.0, 0.0
+        while strength > 1e-17:
+            distance = 2 * d - position
+            position, strength = 0.25 / distance, strength * (0.5 / distance) ** 2
+            total += strength
+        assert exact_added_mass(gap) == pytest.approx(1 + 2 * total, rel=1e-12)
+    assert exact_added_mass(5.0) == pytest.approx(1 + 0.5 / (1 + 2 * 5.0) ** 2, rel=1e-4)
+    normal, _, _ = operator_added_mass(0.25, 16)
+    assert normal == pytest.approx(exact_added_mass(0.25), rel=1e-2)
+    assert dnv_added_mass(0.25) > 1.1 * exact_added_mass(0.25)
