@@ -1,5 +1,5 @@
 """Coupling iterations per step on a cantilever pipe in water with strip-theory added mass, next to the
-peer figure of DESIGN §6: preCICE 3.4.1 needs 11.95 (Aitken) and 5.05 (IQN-ILS) iterations per step on this
+peer figure of docs/design.md §7: preCICE 3.4.1 needs 11.95 (Aitken) and 5.05 (IQN-ILS) iterations per step on this
 kind of problem with relative limits 1e-8 displacement, 1e-7 force and a constant predictor.
 
     python benchmarks/coupling_iterations.py

@@ -32,7 +32,7 @@ if "PETSC_DIR" not in os.environ and glob.glob("/usr/lib/petscdir/petsc3.*/*-rea
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-PEER_US = {1: 8.0, 2: 3.7}     # AMReX incflo, 64^3, us per cell per step (DESIGN section 6)
+PEER_US = {1: 8.0, 2: 3.7}     # AMReX incflo, 64^3, us per cell per step (docs/design.md §7)
 
 
 def child(n, steps, options):

@@ -3,7 +3,7 @@ the lift /interface/force_total[:, 1], drag and lift coefficients, pressure diff
 front and back; at the grid given by --ny cells across the channel (h = 0.41 / ny, the same entrance zone).
 
     nice -n 10 .venv/bin/python benchmarks/verify_schaefer_turek.py --ny 32 64 [--end 8] [--dt-cfl 0.24]
-Reference (REFERENCES "Fluid"): St 0.2950-0.3050, delta p 2.46-2.50 Pa; (Schaefer & Turek 1996 also give
+Reference (docs/references.md §6 "Fluid"): St 0.2950-0.3050, delta p 2.46-2.50 Pa; (Schaefer & Turek 1996 also give
 C_D,max 3.22-3.24 and C_L,max 0.99-1.01).
 """
 from __future__ import annotations

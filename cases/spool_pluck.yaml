@@ -1,4 +1,4 @@
-# Pluck test of a submerged rigid jumper (the seed case, REFERENCES "seed case"; MFSim paper).
+# Pluck test of a submerged rigid jumper (the seed case, docs/references.md §1; MFSim paper).
 #
 # From the paper: 10" schedule-120 pipe, phi = D_o = 0.27305 m, D_i = 0.843 phi (wall 21.44 mm), coating
 # 12 % phi thick, oil-filled, steel E = 2.07e11 Pa, nu = 0.29, rho = 7850 kg/m3; total length 123.5 phi;

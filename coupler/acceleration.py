@@ -1,7 +1,7 @@
 """Acceleration of the fixed-point iteration x_{k+1} = G(x_k) of serial Dirichlet-Neumann coupling.
 
 x is the interface kinematics sent to the fluid, x~ = G(x) what the structure returns, r = x~ - x.
-Methods (REFERENCES "Coupling"):
+Methods (docs/references.md §5 "Coupling"):
 * `none`      x_{k+1} = x~_k
 * `constant`  x_{k+1} = x_k + w r_k
 * `aitken`    w_k = -w_{k-1} r_{k-1}.(r_k - r_{k-1}) / |r_k - r_{k-1}|^2 (preCICE's form), one w per data

@@ -1,4 +1,4 @@
-"""Checkpoints of a coupled run and `fsi run CASE --restart DIR` (DESIGN §5).
+"""Checkpoints of a coupled run and `fsi run CASE --restart DIR` (docs/design.md §5).
 
 Every `output.checkpoint_interval` steps, after the step's history row is flushed, each solver rank writes
 its committed state (`checkpoint()`) to `checkpoints/step_<n>/<role>_rank<r>.npz` and the coupler writes its

@@ -1,4 +1,4 @@
-"""`fsi`: the command line of fsi-cosim (DESIGN §5).
+"""`fsi`: the command line of fsi-cosim (docs/design.md §5).
 
     fsi run CASE [--set k=v]... [--output DIR] [--restart DIR]   the coupled MPMD run
     fsi validate CASE [--set k=v]...              check the case, run nothing

@@ -1,4 +1,4 @@
-"""Building and running the MPMD command of a case (DESIGN §1).
+"""Building and running the MPMD command of a case (docs/design.md §1).
 
     mpiexec -n 1 python -m coupler CASE : -n NF python -m fluid_solver CASE : -n NS python -m structure_solver CASE
 

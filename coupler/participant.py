@@ -2,7 +2,7 @@
 
 `python -m fluid_solver CASE` and `python -m structure_solver CASE` both end up in `main(role, argv)`.
 Every rank of the role runs the same loop; rank 0 of the role answers the coupler. The messages
-(DESIGN §2): interface (structure -> coupler -> fluid), begin, solve, commit, finish, stop; replies
+(docs/design.md §2): interface (structure -> coupler -> fluid), begin, solve, commit, finish, stop; replies
 ready, loads / kinematics, records, finished; error and stopped from any rank.
 """
 from __future__ import annotations

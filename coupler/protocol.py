@@ -1,4 +1,4 @@
-"""MPI plumbing of a coupled run (DESIGN §1–§2): role split, intercommunicators, messages, polite waiting.
+"""MPI plumbing of a coupled run (docs/design.md §1–§2): role split, intercommunicators, messages, polite waiting.
 
 * Every process of the MPMD job says which role it plays; `COMM_WORLD` is split by role name (not by rank
   order or APPNUM, which srun does not set) and the coupler gets one intercommunicator to each solver group

@@ -1,4 +1,4 @@
-"""JSON schemas of the case file's common sections (DESIGN §4). Solver-specific keys come from the
+"""JSON schemas of the case file's common sections (docs/design.md §4). Solver-specific keys come from the
 solver packages (see coupler/registry.py)."""
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The coupling scheme of one time step (DESIGN §2), independent of how the solvers are reached.
+"""The coupling scheme of one time step (docs/design.md §2), independent of how the solvers are reached.
 
 `fluid` and `structure` are anything with `begin_step(t, dt)`, `solve(array) -> array` and `commit()`:
 the solver objects themselves (in-process, for tests) or the coupler's MPI proxies.

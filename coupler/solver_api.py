@@ -3,7 +3,7 @@
 A solver is a plain Python object; `coupler.participant.run` wraps it into an MPI participant.
 Tests use the same objects directly, without MPI.
 
-Interface data (DESIGN §2), all SI, global axes, one row per interface node (the structure's beam nodes):
+Interface data (docs/design.md §2), all SI, global axes, one row per interface node (the structure's beam nodes):
 
 * kinematics, shape (n, 12): displacement [m] (0:3), rotation vector [rad] (3:6),
   velocity [m/s] (6:9), angular velocity [rad/s] (9:12);

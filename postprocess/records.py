@@ -1,4 +1,4 @@
-"""Read a results folder (DESIGN §5) into plain arrays: the pluck-test record."""
+"""Read a results folder (docs/design.md §5) into plain arrays: the pluck-test record."""
 from __future__ import annotations
 
 import json

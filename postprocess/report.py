@@ -24,7 +24,7 @@ def _clean(value):
 
 
 def frequencies_document(analysis: Analysis) -> dict:
-    """The frequencies.json content (DESIGN §5 `probes` {name: {`modes`: [...]}}, plus context)."""
+    """The frequencies.json content (docs/design.md §5 `probes` {name: {`modes`: [...]}}, plus context)."""
     rec = analysis.record
     probes = {}
     for name, probe in analysis.probes.items():

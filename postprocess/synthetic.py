@@ -116,7 +116,7 @@ def pluck_record(modes_by_probe, record_s=5.0, dt_s=0.005, force_n=(1.0e3, 1.0e3
 
 def write_results_folder(folder, record: SyntheticRecord, case: dict | None = None, modes_json: dict | None = None,
                          with_interface_force: bool = False):
-    """Write a results folder in the DESIGN §5 layout (history.h5, case.yaml, summary.json[, modes.json])."""
+    """Write a results folder in the docs/design.md §5 layout (history.h5, case.yaml, summary.json[, modes.json])."""
     import h5py
     import yaml
 

@@ -9,7 +9,7 @@
 # The box spans the pipe from Z = 0 to Z = L with slip (symmetry) planes at both ends: the flow around the
 # pipe is then that of an infinitely long cylinder (quasi-2D, no tip vortex), so the added mass per
 # length is uniform: f_water = f_vac sqrt(m / (m + m_a)) with m_a = C_a(beta) rho pi D^2/4 from the Stokes
-# solution (REFERENCES "Added mass"). Box 6.4D x 6.4D with slip walls (confinement +2.5..5.0 % on the
+# solution (docs/references.md §3 "Added mass"). Box 6.4D x 6.4D with slip walls (confinement +2.5..5.0 % on the
 # potential part of C_a: concentric-container bounds (R^2 + a^2)/(R^2 - a^2), R = 3.2 D and 4.5 D).
 # Grid 48 x 48 x 36: h = 0.01333 m, D/h = 7.5 (cell counts chosen to coarsen to <= 512 cells in the
 # pressure multigrid: 48 -> 24 -> 12 -> 6, 36 -> 18 -> 9).

@@ -1,5 +1,5 @@
 # Verification: a uniform cantilever pipe in water with strip-theory added mass (C_a = 1) must oscillate at
-# f_water = f_vac sqrt(m / (m + m_a))   (REFERENCES "Added mass": uniform added mass on a uniform beam).
+# f_water = f_vac sqrt(m / (m + m_a))   (docs/references.md §3 "Added mass": uniform added mass on a uniform beam).
 #
 # Pipe: the seed case's coated, oil-filled 10" schedule-120 pipe; m = 203.03 kg/m (steel 133.04 + coating
 # 34.63 + oil 35.37, from PipeSection), m_a = C_a rho_f pi D^2/4 = 1025 pi 0.338582^2/4 = 92.29 kg/m

@@ -1,6 +1,6 @@
-# Verification: lid-driven cavity at Re = 100 (Ghia, Ghia & Shin 1982; REFERENCES "Fluid"), quasi-2D.
+# Verification: lid-driven cavity at Re = 100 (Ghia, Ghia & Shin 1982; docs/references.md §6 "Fluid"), quasi-2D.
 # Unit square, lid y_max at 1 m/s, rho = 1 kg/m3, mu = 1/100 Pa s. The probes are Ghia's centre-line points;
-# at steady state compare fluid/probes/u_*/velocity[0] and v_*/velocity[1] in history.h5 with REFERENCES.
+# at steady state compare fluid/probes/u_*/velocity[0] and v_*/velocity[1] in history.h5 with docs/references.md §6.
 # Library-level check of the same configuration: tests/fluid/test_cavity.py (32^2 cells).
 case: cavity_re100
 time: {dt: 0.025, end: 30.0}

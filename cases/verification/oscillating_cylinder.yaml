@@ -1,4 +1,4 @@
-# Verification: a circular cylinder oscillating in water at rest, quasi-2D (REFERENCES "Added mass").
+# Verification: a circular cylinder oscillating in water at rest, quasi-2D (docs/references.md §3 "Added mass").
 # D = 0.02 m, nu = 1e-6 m^2/s, f = 0.05 Hz: Stokes number beta = D^2 f / nu = 20, Stokes layer
 # delta = D / sqrt(pi beta) = 0.126 D (2 cells at D/h = 16). x = A sin(2 pi f t), A = 2e-4 m: KC = 2 pi A / D
 # = 0.063 (linear regime: the exact force is F = -m_a a - c v per length).

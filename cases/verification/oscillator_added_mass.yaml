@@ -1,4 +1,4 @@
-# Verification: a rigid oscillator on a heavy lumped added mass (REFERENCES "Coupling").
+# Verification: a rigid oscillator on a heavy lumped added mass (docs/references.md §5 "Coupling").
 # m = 7.3 kg on k = 2900 N/m, m_a = 3 m = 21.9 kg: f = sqrt(k / (m + m_a)) / (2 pi) = 1.5861 Hz
 # (in vacuum it would be 3.1722 Hz). Explicit coupling is unstable at this mass ratio; implicit converges.
 case: oscillator_added_mass

@@ -1,5 +1,5 @@
 # Verification: Schaefer & Turek (1996) benchmark 2D-2, a fixed cylinder in a channel at Re = 100
-# (REFERENCES "Fluid"): channel 2.2 x 0.41 m, cylinder D = 0.1 m at (0.2, 0.2), parabolic inflow
+# (docs/references.md §6 "Fluid"): channel 2.2 x 0.41 m, cylinder D = 0.1 m at (0.2, 0.2), parabolic inflow
 # U_max = 1.5 m/s (mean 1.0), nu = 1e-3 m^2/s, Re = U_mean D / nu = 100. Reference: Strouhal number
 # St = f D / U_mean in 0.2950-0.3050 (f: lift frequency), pressure drop 2.46-2.50 Pa.
 # Quasi-2D: z periodic over 2 cells, spanned by the cylinder (structure `prescribed`, zero amplitude).

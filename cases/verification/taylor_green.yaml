@@ -1,4 +1,4 @@
-# Verification: quasi-2D Taylor-Green vortex (REFERENCES "Fluid"), periodic box [0, 2 pi]^2 x one cell.
+# Verification: quasi-2D Taylor-Green vortex (docs/references.md §6 "Fluid"), periodic box [0, 2 pi]^2 x one cell.
 # u = -U cos x sin y e^(-2 nu t), v = U sin x cos y e^(-2 nu t), U = 1 m/s, k = 1 1/m, nu = 0.05 m^2/s;
 # kinetic energy decays as e^(-0.2 t). Library-level checks: tests/fluid/test_taylor_green.py.
 case: taylor_green

@@ -1,4 +1,4 @@
-"""Regularised discrete delta kernels of the immersed boundary (REFERENCES "Immersed boundary").
+"""Regularised discrete delta kernels of the immersed boundary (docs/references.md §4 "Immersed boundary").
 
 A kernel is a one-dimensional function phi(r) of the distance r = |x - x_face| / h measured in grid
 spacings; the three-dimensional delta is the tensor product

@@ -1,6 +1,6 @@
 """Hydrodynamic loads on the beam nodes from the immersed-boundary forces.
 
-Force of the fluid on the body (Uhlmann 2005, REFERENCES "Added mass"):
+Force of the fluid on the body (Uhlmann 2005, docs/references.md §3 "Added mass"):
 
     F = -sum_L rho F_L dV_L + rho d/dt integral_body u dV,
 

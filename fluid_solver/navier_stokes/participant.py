@@ -2,8 +2,9 @@
 
 Wraps `NavierStokesSolver`: `begin_step` saves the state (velocity, pressure, the previous step's
 velocity and advection for SBDF2), every `solve` restores it and takes the step, `commit` keeps it and
-returns the probe rows. Until the immersed boundary is integrated, a structure with interface nodes gets
-zero loads (logged at start-up).
+returns the probe rows. This class is the flow without a body: the immersed boundary is added by
+`immersed.ImmersedNavierStokesParticipant` when the case has `fluid.immersed_boundary`. Without that key a
+structure with interface nodes gets zero loads (logged at start-up).
 """
 from __future__ import annotations
 
@@ -45,7 +46,7 @@ class NavierStokesParticipant(FluidSolver):
     def initialize(self, interface: InterfaceDescription, kinematics: np.ndarray) -> None:
         self.n_nodes = interface.n_nodes
         if self.n_nodes > 0 and self.solver.rank == 0:
-            log.warning("navier_stokes: the immersed boundary is not coupled yet; the %d interface nodes "
+            log.warning("navier_stokes: no fluid.immersed_boundary in the case; the %d interface nodes "
                         "receive zero fluid loads", self.n_nodes)
         self._write_fields()      # the initial state
 

@@ -1,1 +1,1 @@
-"""Analytic fluid stand-ins: loads from the interface kinematics alone (DESIGN §3)."""
+"""Analytic fluid stand-ins: loads from the interface kinematics alone (docs/design.md §3)."""

@@ -1,7 +1,7 @@
 """Interface acceleration from the velocity history, as a fluid would see it.
 
 A fluid that is told velocities, not accelerations, differentiates in time. Second-order backward
-differences (variable-step BDF2, REFERENCES "SBDF2") match what the Navier-Stokes solver's SBDF2 does and
+differences (variable-step BDF2, docs/references.md §6, SBDF2) match what the Navier-Stokes solver's SBDF2 does and
 keep the lag out of the added-mass force: a first-order difference (v_{n+1} - v_n)/dt lags by dt/2, which
 acts as a negative damping of order m_a w^2 dt / 2 and makes the coupled oscillator grow.
 """

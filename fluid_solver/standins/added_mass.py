@@ -1,4 +1,4 @@
-"""Lumped added mass: F = -m_a a - c_a v on every interface node (DESIGN §3, fluid `added_mass`)."""
+"""Lumped added mass: F = -m_a a - c_a v on every interface node (docs/design.md §3, fluid `added_mass`)."""
 from __future__ import annotations
 
 import numpy as np

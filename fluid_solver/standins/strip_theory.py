@@ -1,4 +1,4 @@
-"""Strip-theory added mass for beams, the engineers' "added-mass method" (DESIGN §3, fluid `strip_theory`).
+"""Strip-theory added mass for beams, the engineers' "added-mass method" (docs/design.md §3, fluid `strip_theory`).
 
 Per node: F = -C_a rho (pi D^2 / 4) l a_n  - 1/2 rho D l C_d |v_n| v_n, where a_n, v_n are the parts of the
 node's acceleration and velocity normal to the beam axis (a strip carries no added mass for motion along

@@ -1,4 +1,4 @@
-"""Rigid body on springs with one interface node (DESIGN §3, structure `oscillator`).
+"""Rigid body on springs with one interface node (docs/design.md §3, structure `oscillator`).
 
 m a + c v + k x = F(t), integrated with the average-acceleration Newmark rule (unconditionally stable,
 energy-conserving, period error (w dt)^2/12). Rotations stay zero. Writes the probe "body".

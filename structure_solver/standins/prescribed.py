@@ -1,4 +1,4 @@
-"""Prescribed rigid harmonic motion of a beam geometry (DESIGN §3, structure `prescribed`).
+"""Prescribed rigid harmonic motion of a beam geometry (docs/design.md §3, structure `prescribed`).
 
 x(t) = A sin(2 pi f t + phase) for every node; the fluid loads are recorded (by the coupler), not used. For verifying the
 fluid (e.g. the oscillating cylinder's added mass and damping).

@@ -1,6 +1,6 @@
 """`fsi modes`: eigen-analysis of the structure in vacuum.
 
-Writes into the output folder: `modes.json` (DESIGN §5: `frequencies_hz` ascending, `modes` list of
+Writes into the output folder: `modes.json` (docs/design.md §5: `frequencies_hz` ascending, `modes` list of
 {`frequency_hz`, `dominant_direction`}, plus translational shares), `modes.vtu` (ParaView: point data
 `mode_<k>` displacement and `mode_<k>_rotation` per mode, mass normalised), `modes.png` (the first six mode
 shapes over the undeformed structure, the seed paper's Figure 5), and prints a table.

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 
 def cowper_hollow_circle(poisson_ratio: float, diameter_ratio: float) -> float:
-    """Cowper's shear coefficient of a hollow circle, m = D_i / D_o (REFERENCES "Timoshenko")."""
+    """Cowper's shear coefficient of a hollow circle, m = D_i / D_o (docs/references.md §2 "Timoshenko beam")."""
     nu, m2 = poisson_ratio, diameter_ratio ** 2
     return 6 * (1 + nu) * (1 + m2) ** 2 / ((7 + 6 * nu) * (1 + m2) ** 2 + (20 + 12 * nu) * m2)
 

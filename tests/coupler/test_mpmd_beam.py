@@ -1,5 +1,5 @@
 """Real MPMD runs with the Timoshenko beam: a uniform cantilever pipe with strip-theory added mass
-(C_a = 1) oscillates at f_vac sqrt(m/(m + m_a)) (REFERENCES "Added mass");
+(C_a = 1) oscillates at f_vac sqrt(m/(m + m_a)) (docs/references.md §3 "Added mass");
 case cases/verification/cantilever_strip_theory.yaml."""
 from __future__ import annotations
 

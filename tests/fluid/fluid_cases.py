@@ -4,7 +4,7 @@ import numpy as np
 FACES = ("x_min", "x_max", "y_min", "y_max", "z_min", "z_max")
 PERIODIC = {f: "periodic" for f in FACES}
 
-#: Ghia, Ghia & Shin (1982), as quoted in REFERENCES.md: (probe name, point (x, y), component, value)
+#: Ghia, Ghia & Shin (1982), as quoted in docs/references.md §6: (probe name, point (x, y), component, value)
 GHIA = {
     100: {"u_0.9766": 0.84123, "u_0.5": -0.20581, "u_0.1719": -0.10150, "v_0.2344": 0.17527, "v_0.8047": -0.24533},
     400: {"u_0.9766": 0.75837, "u_0.5": -0.11477, "u_0.1719": -0.24299, "v_0.2344": 0.30174, "v_0.8047": -0.38598},

@@ -1,4 +1,4 @@
-"""Lid-driven cavity against Ghia, Ghia & Shin (1982) (REFERENCES "Fluid"), quasi-2D, library level.
+"""Lid-driven cavity against Ghia, Ghia & Shin (1982) (docs/references.md §6 "Fluid"), quasi-2D, library level.
 
 Run to a steady state (max |du/dt| < 1e-4 1/s over 100 steps), then sample the Ghia centre-line points
 with the solver's probes. Tolerances from the spatial error, second order: measured max deviations are

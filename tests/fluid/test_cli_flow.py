@@ -68,7 +68,7 @@ def test_two_fluid_ranks_through_the_cli_match_one(tmp_path):
             assert np.abs(x - y).max() < 1e-10 * max(1.0, np.abs(x).max())
 
 
-def test_structure_present_gets_zero_loads_until_the_ib_is_coupled(tmp_path):
+def test_structure_without_immersed_boundary_gets_zero_loads(tmp_path):
     case = tmp_path / "osc_ns.yaml"
     case.write_text("""\
 case: osc_ns
@@ -96,4 +96,4 @@ output: {dir: results/osc_ns}
         assert np.all(h["interface/force_total"][:] == 0.0)
         assert np.allclose(h["fluid/probes/c/velocity"][:], 0.0)      # fluid at rest stays at rest
     log = (tmp_path / "out" / "log.txt").read_text()
-    assert "immersed boundary is not coupled yet" in log
+    assert "no fluid.immersed_boundary in the case" in log

@@ -63,7 +63,7 @@ def test_rediscretised_coarse_levels_keep_the_seven_point_stencil():
 
 
 def test_warm_started_projection_needs_fewer_iterations_than_cold():
-    # DESIGN section 6: the previous increment is the initial guess when it beats zero (measured on
+    # docs/design.md §7: the previous increment is the initial guess when it beats zero (measured on
     # Taylor-Green 64^2 over 60 steps: 7.2 vs 8.5 iterations on average)
     means = {}
     for mode in ("cold", "default"):

@@ -1,4 +1,4 @@
-"""Taylor-Green vortex (REFERENCES "Fluid"): order of accuracy in space and time, kinetic-energy decay.
+"""Taylor-Green vortex (docs/references.md §6 "Fluid"): order of accuracy in space and time, kinetic-energy decay.
 
 Quasi-2D periodic box [0, 2 pi]^2, U = 1, k = 1, nu = 0.05 m^2/s, to t = 1 s. The scheme is second order
 in space (MAC central differences; the limiter is inactive to leading order on this smooth field) and in

@@ -1,5 +1,5 @@
 """Exact in-line force on a circular cylinder oscillating in a viscous fluid at rest (Stokes 1851, Wang 1968;
-REFERENCES "Added mass") and the least-squares fit of a recorded force against F = -m_a a - c v.
+docs/references.md §3 "Added mass") and the least-squares fit of a recorded force against F = -m_a a - c v.
 
 Per unit length, for x = A sin(w t): F = -C_a rho pi D^2/4 a - c_lin v with
 G = 1 + 4 K1(ka) / (ka K0(ka)), a = D/2, k = sqrt(i w / nu), C_a = Re G, c_lin = -w Im G rho pi D^2 / 4.

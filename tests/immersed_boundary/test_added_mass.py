@@ -1,5 +1,5 @@
 """Verification of forcing + loads against potential flow: the added mass of a circular cylinder
-(REFERENCES "Added mass": C_a = 1 in unbounded fluid; the IB force includes the internal fluid, without the
+(docs/references.md §3 "Added mass": C_a = 1 in unbounded fluid; the IB force includes the internal fluid, without the
 correction C_a comes out about 2).
 
 Set-up: quasi-2D cylinder, D = 0.1 m, centred in a closed square box of side 1 m (slip walls), periodic
@@ -58,7 +58,7 @@ def test_free_slip_immersed_cylinder_has_the_potential_flow_added_mass():
 
 
 def test_without_breugem_retraction_the_added_mass_comes_out_high():
-    """REFERENCES: the effective surface lies outside the points, so without retraction C_a ~ D_eff^2 is
+    """docs/references.md §4: the effective surface lies outside the points, so without retraction C_a ~ D_eff^2 is
     too high. Measured at D/h = 16: 1.177 without, 1.020 with 0.3 h; asserted: more than 5 % above the
     container bracket."""
     assert impulsive_added_mass(16, "no_penetration", 0.0, 80) > 1.0202 + 0.05

@@ -1,4 +1,4 @@
-"""Discrete moment conditions of the regularised deltas (REFERENCES "Immersed boundary").
+"""Discrete moment conditions of the regularised deltas (docs/references.md §4 "Immersed boundary").
 
 These identities hold exactly for every shift q, so the tolerance is round-off: a few ulps of the O(1)
 sums (1e-14)."""

@@ -96,7 +96,7 @@ def test_pure_noise_gives_no_mode():
 
 
 def test_free_decay_single_mode_oscillator():
-    # rigid oscillator of DESIGN §4 (m = 7.3 kg, k = 2900 N/m) with c giving ζ = 1 %, released from
+    # rigid oscillator of docs/design.md §4 (m = 7.3 kg, k = 2900 N/m) with c giving ζ = 1 %, released from
     # 10 mm: f = √(k/m)/(2π) = 3.1722 Hz; noise-free, so the estimate is exact to solver tolerance
     mass, stiffness, zeta = 7.3, 2900.0, 0.01
     f_n = np.sqrt(stiffness / mass) / (2 * np.pi)
@@ -113,7 +113,7 @@ def test_free_decay_single_mode_oscillator():
 
 
 def test_undamped_free_decay():
-    # DESIGN's oscillator example has damping 0.0: ζ must come out at ~0, not an artefact
+    # the oscillator example of docs/design.md §4 has damping 0.0: ζ must come out at ~0, not an artefact
     f_n = 3.1722
     t = DT * np.arange(1, 801)
     x = syn.free_decay(t, [syn.SyntheticMode(f_n, 0.0, (0.0, 1.0, 0.0))], [0.01])

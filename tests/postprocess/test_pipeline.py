@@ -1,4 +1,4 @@
-"""postprocess.run on synthetic results folders (DESIGN §5 layout): files, contents, table, plots."""
+"""postprocess.run on synthetic results folders (docs/design.md §5 layout): files, contents, table, plots."""
 import json
 
 import h5py

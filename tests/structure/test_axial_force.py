@@ -1,5 +1,5 @@
 """Geometric stiffness: axial tension raises simply supported frequencies as
-omega^2 = omega_0^2 (1 + N L^2 / (E I n^2 pi^2)) (REFERENCES; an Euler-Bernoulli result).
+omega^2 = omega_0^2 (1 + N L^2 / (E I n^2 pi^2)) (docs/references.md §2; an Euler-Bernoulli result).
 
 Slender tube L/D = 50, 40 elements, modes 1-3, N = -0.5, 0.5 and 2 times the Euler load.
 """

@@ -1,6 +1,6 @@
 """Coupled in-process (no MPI): the timoshenko participant + the strip-theory fluid stand-in + the coupler's own
 coupling scheme (Aitken). A uniform cantilever in water oscillates at f_vac sqrt(m/(m + m_a))
-(REFERENCES "Added mass"); case cases/verification/cantilever_strip_theory.yaml, first 3 s.
+(docs/references.md §3 "Added mass"); case cases/verification/cantilever_strip_theory.yaml, first 3 s.
 
 The real MPMD run of the same case (`fsi run`) is the coupler's test; this one checks the structure side of
 the loop: fluid loads enter the right DOFs, re-iteration from the saved state is exact, and the kinematics

@@ -1,4 +1,4 @@
-"""Natural frequencies of steel tubes against the exact Timoshenko references (REFERENCES "Timoshenko").
+"""Natural frequencies of steel tubes against the exact Timoshenko references (docs/references.md §2).
 
 Tube: the seed case's 10" schedule-120 pipe (D_o = 0.27305 m, D_i = 0.23017 m), bare steel, L/D = 15
 (L = 4.09575 m): thick enough that Euler-Bernoulli is off by 4-11 % for modes 2-3 while the Timoshenko element

@@ -1,4 +1,4 @@
-"""Exact Timoshenko-beam natural frequencies (REFERENCES "Timoshenko"), implemented independently of the solver.
+"""Exact Timoshenko-beam natural frequencies (docs/references.md §2), implemented independently of the solver.
 
 Uniform beam: bending stiffness EI [N m2], shear stiffness kGA = kappa G A [N], mass per length rhoA [kg/m],
 rotary inertia per length rhoI [kg m], length L [m]. Returns circular frequencies omega [rad/s].

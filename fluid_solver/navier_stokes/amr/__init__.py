@@ -1,3 +1,4 @@
-"""Structured adaptive mesh refinement building blocks (issue 7): index boxes, tagging, Berger-Rigoutsos
-clustering, properly nested hierarchies with load balancing, leaf-cell numbering and the composite-grid
-Poisson operator. See docs/amr.md. Not yet wired into NavierStokesSolver."""
+"""Structured adaptive mesh refinement building blocks: index boxes, tagging, Berger-Rigoutsos clustering,
+properly nested hierarchies with load balancing, leaf-cell numbering, composite-grid operators and
+multigrid, regridding transfers and field output. The solver on the composite grid is
+`fluid_solver/navier_stokes/amr_solver.py` (chosen by `refinement.levels > 0`). See docs/amr.md."""
