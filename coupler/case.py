@@ -198,7 +198,7 @@ def solver_schema(role: str, solver: str) -> dict:
     from coupler import registry  # local import: registry imports solver schema modules lazily
 
     own = registry.solver_schema(role, solver)
-    section = copy.deepcopy(common_schema.role_common(role, solver))
+    section = copy.deepcopy(common_schema.role_common(role))
     section["properties"].update(copy.deepcopy(own.get("properties", {})))
     section["required"] = sorted(set(section.get("required", [])) | set(own.get("required", [])))
     for key in ("allOf", "anyOf", "oneOf", "if", "then", "else", "dependentRequired"):
@@ -211,6 +211,7 @@ def full_schema(data: dict, reporter: _Reporter) -> dict:
     from coupler import registry
 
     schema = copy.deepcopy(common_schema.CASE_SCHEMA)
+    common_schema.select_acceleration(schema, data, reporter.error)
     for role in ROLES:
         section = data.get(role)
         if not isinstance(section, dict):

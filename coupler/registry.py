@@ -2,7 +2,8 @@
 
 The coupler never imports solver numerics: a registry entry names, as "module:attribute" strings, the
 solver's JSON schema, its optional semantic `check(case)` and its factory `build(context)`; only the
-schema (plain data) is imported here, the factory only in the solver's own process.
+schema (plain data) is imported here, the factory only in the solver's own process. `"serial": True`
+marks a solver that runs on exactly one rank.
 """
 from __future__ import annotations
 
@@ -24,6 +25,10 @@ def solver_names(role: str) -> list[str]:
 
 def solver_schema(role: str, name: str) -> dict:
     return _resolve(_entries(role)[name]["schema"])
+
+
+def solver_is_serial(role: str, name: str) -> bool:
+    return bool(_entries(role)[name].get("serial", False))
 
 
 def solver_check(role: str, name: str, case) -> None:

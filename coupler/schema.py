@@ -2,9 +2,16 @@
 solver packages (see coupler/registry.py)."""
 from __future__ import annotations
 
+from coupler import registry
+
 NUMBER = {"type": "number"}
 POSITIVE = {"type": "number", "exclusiveMinimum": 0}
 VECTOR3 = {"type": "array", "items": {"type": "number"}, "minItems": 3, "maxItems": 3}
+
+FLUID_DENSITY = {"type": "number", "minimum": 0, "default": 1025.0,
+                 "description": "fluid density [kg/m3] (sea water 1025; 0 = vacuum)"}
+FLUID_VISCOSITY = {"type": "number", "minimum": 0, "default": 1.62e-3,
+                   "description": "dynamic viscosity [Pa s] (sea water 1.62e-3)"}
 
 KINEMATIC_DATA = ["displacement", "rotation", "velocity", "angular_velocity"]
 LOAD_DATA = ["force", "moment"]
@@ -25,6 +32,70 @@ CONVERGENCE_MEASURE = {
     },
 }
 
+INITIAL_RELAXATION = {"type": "number", "exclusiveMinimum": 0, "maximum": 2, "default": 0.5,
+                      "description": "omega_0 (aitken: first iteration of a step uses min(omega_0, |omega_prev|); "
+                                     "constant: the factor; iqn-ils: first iteration of the first step)"}
+
+#: The keys each acceleration method takes besides `method`: a key of another method is an input error.
+ACCELERATION_KEYS = {
+    "none": {},
+    "constant": {"initial_relaxation": INITIAL_RELAXATION},
+    "aitken": {"initial_relaxation": INITIAL_RELAXATION},
+    "iqn-ils": {
+        "initial_relaxation": INITIAL_RELAXATION,
+        "reused_steps": {"type": "integer", "minimum": 0, "maximum": 100, "default": 8,
+                         "description": "iqn-ils: past steps whose iterations stay in V and W"},
+        "filter": {"enum": ["qr1", "qr2", "none"], "default": "qr2",
+                   "description": "iqn-ils: drop nearly dependent columns of V (preCICE's QR1/QR2)"},
+        "filter_limit": {"type": "number", "exclusiveMinimum": 0, "maximum": 1, "default": 1.0e-3,
+                         "description": "iqn-ils: filter threshold"},
+        "initial_jacobian": {"enum": ["none", "added_mass"], "default": "none",
+                             "description": "iqn-ils: none starts from a zero interface Jacobian; added_mass "
+                                            "from the one the fluid's added-mass operator implies "
+                                            "(docs/design.md §8)"},
+    },
+}
+
+ACCELERATION_METHOD = {"enum": sorted(ACCELERATION_KEYS), "default": "aitken",
+                       "description": "how the next iterate is formed from the residual; the other keys of "
+                                      "this section depend on it"}
+
+
+def acceleration_schema(method: str) -> dict:
+    """The acceleration section of one method (an unknown method keeps only `method`, whose enum reports it)."""
+    return {"type": "object", "additionalProperties": False, "default": {},
+            "description": "a method takes only its own keys: " + "; ".join(
+                f"{m}: {', '.join(keys) or 'none'}" for m, keys in ACCELERATION_KEYS.items()),
+            "properties": {"method": ACCELERATION_METHOD, **ACCELERATION_KEYS.get(method, {})}}
+
+
+#: Every method's keys together: what the key reference documents; a case is validated against its own
+#: method's section (`select_acceleration`).
+ACCELERATION_ALL_METHODS = acceleration_schema("")
+for _keys in ACCELERATION_KEYS.values():
+    ACCELERATION_ALL_METHODS["properties"].update(_keys)
+
+
+def select_acceleration(schema: dict, data: dict, error) -> None:
+    """Put the section of the case's acceleration method into `schema` (the case schema); a key that
+    belongs only to other methods is an input error naming it. `error(key_path, message)` builds it."""
+    coupling = data.get("coupling", {})
+    spec = coupling.get("acceleration", {}) if isinstance(coupling, dict) else None
+    if not isinstance(spec, dict):
+        return                 # ill-typed: the schema reports it
+    method = spec.get("method", ACCELERATION_METHOD["default"])
+    if method not in ACCELERATION_KEYS:
+        return                 # the enum of `method` reports it, with a hint
+    own = ACCELERATION_KEYS[method]
+    for key in spec:
+        owners = [m for m, keys in ACCELERATION_KEYS.items() if key in keys]
+        if key != "method" and key not in own and owners:
+            raise error(("coupling", "acceleration", key),
+                        f"{key!r} does not apply to acceleration method {method!r} (it is a key of "
+                        f"{', '.join(owners)}); keys of {method!r}: {', '.join(['method', *own])}")
+    schema["properties"]["coupling"]["properties"]["acceleration"] = acceleration_schema(method)
+
+
 COUPLING = {
     "type": "object",
     "additionalProperties": False,
@@ -41,22 +112,7 @@ COUPLING = {
                            "description": "iterate at least this often even if converged earlier"},
         "on_max_iterations": {"enum": ["abort", "accept"], "default": "abort",
                               "description": "what to do when max_iterations is reached unconverged"},
-        "acceleration": {
-            "type": "object", "additionalProperties": False, "default": {},
-            "properties": {
-                "method": {"enum": ["aitken", "constant", "iqn-ils", "none"], "default": "aitken"},
-                "initial_relaxation": {"type": "number", "exclusiveMinimum": 0, "maximum": 2, "default": 0.5,
-                                       "description": "omega_0 (aitken: first iteration of a step uses "
-                                                      "min(omega_0, |omega_prev|); constant: the factor; "
-                                                      "iqn-ils: first iteration of the first step)"},
-                "reused_steps": {"type": "integer", "minimum": 0, "maximum": 100, "default": 8,
-                                 "description": "iqn-ils: past steps whose iterations stay in V and W"},
-                "filter": {"enum": ["qr1", "qr2", "none"], "default": "qr2",
-                           "description": "iqn-ils: drop nearly dependent columns of V (preCICE's QR1/QR2)"},
-                "filter_limit": {"type": "number", "exclusiveMinimum": 0, "maximum": 1, "default": 1.0e-3,
-                                 "description": "iqn-ils: filter threshold"},
-            },
-        },
+        "acceleration": ACCELERATION_ALL_METHODS,
         "convergence": {
             "type": "array", "minItems": 1, "items": CONVERGENCE_MEASURE,
             "default": [{"data": "force", "relative": 1.0e-4},
@@ -109,20 +165,17 @@ CASE_SCHEMA = {
 }
 
 
-def role_common(role: str, solver: str) -> dict:
-    """Keys every solver of a role accepts."""
-    names = __import__("coupler.registry", fromlist=["solver_names"]).solver_names(role)
+def role_common(role: str) -> dict:
+    """Keys every solver of a role accepts; a solver's schema may restate one to change its default
+    (the vacuum fluid's density and viscosity are 0)."""
     props = {
-        "solver": {"enum": names, "description": f"{role} solver"},
+        "solver": {"enum": registry.solver_names(role), "description": f"{role} solver"},
         "ranks": {"type": "integer", "minimum": 1, "maximum": 100000, "default": 1,
                   "description": "MPI processes of this role"},
     }
     if role == "fluid":
-        vacuum = solver == "none"
-        props["density"] = {"type": "number", "minimum": 0, "default": 0.0 if vacuum else 1025.0,
-                            "description": "fluid density [kg/m3] (sea water 1025; 0 = vacuum)"}
-        props["viscosity"] = {"type": "number", "minimum": 0, "default": 0.0 if vacuum else 1.62e-3,
-                              "description": "dynamic viscosity [Pa s] (sea water 1.62e-3)"}
+        props["density"] = FLUID_DENSITY
+        props["viscosity"] = FLUID_VISCOSITY
     return {"type": "object", "additionalProperties": False, "required": ["solver"], "properties": props}
 
 
@@ -137,6 +190,13 @@ def check_semantics(data: dict, error) -> None:
     coupling = data["coupling"]
     if coupling["min_iterations"] > coupling["max_iterations"]:
         raise error(("coupling", "min_iterations"), "min_iterations exceeds max_iterations")
-    if data["structure"]["solver"] in ("oscillator", "prescribed", "timoshenko") and data["structure"]["ranks"] != 1:
-        raise error(("structure", "ranks"), "this structure solver runs on exactly 1 rank")
+    for role in ("fluid", "structure"):
+        if registry.solver_is_serial(role, data[role]["solver"]) and data[role]["ranks"] != 1:
+            raise error((role, "ranks"), f"this {role} solver runs on exactly 1 rank")
+    acceleration = coupling["acceleration"]
+    if acceleration.get("initial_jacobian") == "added_mass":
+        # until a fluid provides the added-mass operator (docs/design.md §8), nothing can supply the Jacobian
+        raise error(("coupling", "acceleration", "initial_jacobian"),
+                    "added_mass is not available: no fluid solver provides the added-mass "
+                    "operator yet (use none)")
     data["output"].setdefault("dir", f"results/{data.get('case', 'case')}")

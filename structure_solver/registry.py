@@ -2,11 +2,11 @@
 SOLVERS = {
     "timoshenko": {"schema": "structure_solver.timoshenko.schema:SCHEMA",
                    "check": "structure_solver.timoshenko.schema:check",
-                   "build": "structure_solver.timoshenko.participant:build"},
+                   "build": "structure_solver.timoshenko.participant:build", "serial": True},
     "oscillator": {"schema": "structure_solver.standins.schema:OSCILLATOR",
-                   "build": "structure_solver.standins.oscillator:build"},
+                   "build": "structure_solver.standins.oscillator:build", "serial": True},
     "prescribed": {"schema": "structure_solver.standins.schema:PRESCRIBED",
-                   "build": "structure_solver.standins.prescribed:build"},
+                   "build": "structure_solver.standins.prescribed:build", "serial": True},
     "none": {"schema": "structure_solver.standins.schema:NONE",
              "build": "structure_solver.standins.no_body:build"},
 }

@@ -15,6 +15,7 @@ advection (advection.py), L the implicit Laplacian, G and D the MAC gradient and
 """
 from __future__ import annotations
 
+import copy
 import logging
 import time as _time
 import warnings
@@ -39,21 +40,11 @@ class UnstableStepError(RuntimeError):
 
 
 def _config_defaults(config: dict) -> dict:
-    c = dict(config)
-    c.setdefault("density", 1000.0)
-    c.setdefault("viscosity", 1.0e-3)
-    c.setdefault("domain", {"lower": [0.0, 0.0, 0.0], "upper": [1.0, 1.0, 1.0]})
-    c.setdefault("base_cells", [16, 16, 16])
-    c.setdefault("boundaries", {})
-    c.setdefault("refinement", {"levels": 0})
-    c.setdefault("advection", "barton")
-    c.setdefault("linear_solvers", {})
-    c.setdefault("probes", [])
-    c.setdefault("initial_condition", {"type": "rest"})
-    c.setdefault("projection", "incremental")
-    c.setdefault("time_scheme", "sbdf2")
-    c.setdefault("max_cfl", 1.0)
-    return c
+    """The fluid section with the case schema's defaults filled in, so a library caller's partial section
+    means what the same section means in a case file (the defaults live only in the schemas)."""
+    from coupler.case import fill_defaults, solver_schema
+
+    return fill_defaults(solver_schema("fluid", "navier_stokes"), copy.deepcopy(dict(config)))
 
 
 class NavierStokesSolver:

@@ -29,4 +29,9 @@ STRIP_THEORY = {
     },
 }
 
-NONE = {"type": "object", "properties": {}}
+# the vacuum: the common keys' defaults restated (coupler/schema.py), so a bare `solver: none` has no fluid
+NONE = {"type": "object", "properties": {
+    "density": {"type": "number", "minimum": 0, "default": 0.0, "description": "fluid density [kg/m3] (0: vacuum)"},
+    "viscosity": {"type": "number", "minimum": 0, "default": 0.0,
+                  "description": "dynamic viscosity [Pa s] (0: vacuum)"},
+}}

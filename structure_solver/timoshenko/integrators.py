@@ -182,14 +182,14 @@ class ModalRKF45:
 
 
 def make_integrator(beam, name: str, options: dict | None = None):
-    """The integrator of schema `integrator` for an assembled `Beam`."""
-    options = options or {}
+    """The integrator of schema `integrator` for an assembled `Beam`; `options` is the integrator's section of
+    the case (`generalized_alpha` or `modal_rkf45`) with the schema's defaults filled in."""
     if name == "newmark":
         return Newmark(beam.M, beam.C, beam.K)
     if name == "generalized_alpha":
-        return GeneralizedAlpha(beam.M, beam.C, beam.K, options.get("spectral_radius", 0.9))
+        return GeneralizedAlpha(beam.M, beam.C, beam.K, options["spectral_radius"])
     if name == "modal_rkf45":
-        return ModalRKF45(beam.M, beam.K, beam.W, beam.static_displacement, options.get("modes", 30),
-                          beam.rayleigh, options.get("relative_tolerance", 1e-6),
-                          options.get("absolute_tolerance", 1e-12))
+        return ModalRKF45(beam.M, beam.K, beam.W, beam.static_displacement, options["modes"],
+                          beam.rayleigh, options["relative_tolerance"],
+                          options["absolute_tolerance"])
     raise ValueError(f"unknown integrator {name!r}")

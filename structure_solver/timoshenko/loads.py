@@ -24,10 +24,10 @@ class ExternalLoad:
         self.kind = spec["type"]
         self.node = int(node)
         self.force = np.asarray(spec["force"], dtype=float).reshape(3)
-        self.time = float(spec.get("time", 0.0))
-        self.duration = float(spec.get("duration", 0.0))
-        self.frequency = float(spec.get("frequency", 0.0))
-        self.phase = float(spec.get("phase", 0.0))
+        self.time = float(spec["time"])            # spec: a `loads` item with the schema's defaults filled in
+        self.duration = float(spec["duration"])
+        self.frequency = float(spec["frequency"])
+        self.phase = float(spec["phase"])
 
     def value(self, t0: float, t1: float) -> np.ndarray:
         """Force [N] (3,) applied at the end of the step (t0, t1]."""

@@ -193,27 +193,27 @@ class Beam:
             raise StructureInputError("section.inner_diameter must be smaller than outer_diameter",
                                       ("section", "inner_diameter"))
         geo = st["geometry"]
-        line = CentreLine(geo["points"], geo.get("bend_radius", 0.0))
-        tol = float(geo.get("point_tolerance", 1e-3))
+        line = CentreLine(geo["points"], geo["bend_radius"])
+        tol = float(geo["point_tolerance"])
         named = []  # (list key, index, spec)
         for key in ("supports", "point_masses", "buoyancy", "loads", "probes"):
-            for i, spec in enumerate(st.get(key, [])):
+            for i, spec in enumerate(st[key]):
                 named.append((key, i, spec))
         stations = [line.locate(spec["point"], tol, (key, i, "point"), f"{key}[{i}].point")
                     for key, i, spec in named]
-        nodes, elements, station_nodes = line.mesh(float(geo.get("element_length", 0.25)), stations,
-                                                   float(geo.get("bend_max_angle", 15.0)))
-        damping = st.get("damping", {})
-        beam = cls(nodes, elements, section, axial_force=axial_force_from_case(st.get("axial_force", 0.0), section),
-                   fluid_density=fluid_density, gravity=st.get("gravity", [0.0, -9.81, 0.0]),
-                   rayleigh=(damping.get("mass", 0.0), damping.get("stiffness", 0.0)))
+        nodes, elements, station_nodes = line.mesh(float(geo["element_length"]), stations,
+                                                   float(geo["bend_max_angle"]))
+        damping = st["damping"]
+        beam = cls(nodes, elements, section, axial_force=axial_force_from_case(st["axial_force"], section),
+                   fluid_density=fluid_density, gravity=st["gravity"],
+                   rayleigh=(damping["mass"], damping["stiffness"]))
         beam.centre_line = line
         beam.config = st
         names = set()
         for (key, i, spec), node in zip(named, station_nodes):
             node = int(node)
             if key == "supports":
-                beam.add_support(node, spec.get("stiffness", 1e10), spec.get("rotational_stiffness", 1e10))
+                beam.add_support(node, spec["stiffness"], spec["rotational_stiffness"])
             elif key == "point_masses":
                 beam.add_point_mass(node, spec["mass"])
             elif key == "buoyancy":
@@ -226,6 +226,6 @@ class Beam:
                     beam.loads.append(NamedPoint(node, spec))
                 else:
                     beam.probes[spec["name"]] = node
-        if not st.get("supports"):
+        if not st["supports"]:
             raise StructureInputError("the structure has no supports (it would float away)", ("supports",))
         return beam.assemble() if assemble else beam

@@ -112,7 +112,7 @@ def run_modes(context, output_dir) -> dict:
     from structure_solver.timoshenko.model import Beam, resolve_structure
 
     beam = Beam.from_case(context.case)
-    count = int(resolve_structure(context.case).get("modes", 12)) or 12
+    count = int(resolve_structure(context.case)["modes"]) or 12
     modes = compute_modes(beam, count)
     summary = modes_summary(beam, modes)
     out = Path(output_dir)

@@ -22,7 +22,7 @@ class TimoshenkoStructure(StructureSolver):
         self.context = context
         self.config = resolve_structure(context.case)
         self.beam = Beam.from_case(context.case)
-        options = self.config.get(self.config["integrator"], {}) if self.config["integrator"] != "newmark" else {}
+        options = self.config[self.config["integrator"]] if self.config["integrator"] != "newmark" else {}
         self.integrator = make_integrator(self.beam, self.config["integrator"], options)
         self.load_set = LoadSet([ExternalLoad(p.spec, p.node) for p in self.beam.loads], self.beam.ndof)
         u0 = self.beam.static_displacement
@@ -35,7 +35,7 @@ class TimoshenkoStructure(StructureSolver):
         output = context.case.get("output", {}) or {}
         self.fields_interval = int(output.get("fields_interval", 0) or 0)
         self.results_dir = Path(context.results_dir) if context.results_dir is not None else None
-        if self.config.get("modes", 0) > 0 and context.rank == 0 and self.results_dir is not None:
+        if self.config["modes"] > 0 and context.rank == 0 and self.results_dir is not None:
             self._write_modes()
 
     # -- start-up ---------------------------------------------------------------------------------------

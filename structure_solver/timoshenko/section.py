@@ -88,14 +88,11 @@ class PipeSection:
 
     @classmethod
     def from_case(cls, structure: dict) -> "PipeSection":
-        mat, sec = structure.get("material", {}), structure["section"]
-        coating = sec.get("coating", {}) or {}
-        return cls(youngs_modulus=float(mat.get("youngs_modulus", 2.07e11)),
-                   poisson_ratio=float(mat.get("poisson_ratio", 0.29)),
-                   steel_density=float(mat.get("density", 7850.0)),
-                   outer_diameter=float(sec["outer_diameter"]),
-                   inner_diameter=float(sec.get("inner_diameter", 0.0)),
-                   shear_coefficient=sec.get("shear_coefficient", "cowper"),
-                   coating_thickness=float(coating.get("thickness", 0.0)),
-                   coating_density=float(coating.get("density", 0.0)),
-                   contents_density=float(sec.get("contents_density", 0.0)))
+        """From a `structure` section with the schema's defaults filled in (model.resolve_structure)."""
+        mat, sec = structure["material"], structure["section"]
+        coating = sec["coating"]
+        return cls(youngs_modulus=float(mat["youngs_modulus"]), poisson_ratio=float(mat["poisson_ratio"]),
+                   steel_density=float(mat["density"]), outer_diameter=float(sec["outer_diameter"]),
+                   inner_diameter=float(sec["inner_diameter"]), shear_coefficient=sec["shear_coefficient"],
+                   coating_thickness=float(coating["thickness"]), coating_density=float(coating["density"]),
+                   contents_density=float(sec["contents_density"]))

@@ -36,6 +36,14 @@ MALFORMED = {
     "measure_without_limit": (mutate("{data: force, relative: 1.0e-7}", "{data: force}"),
                               ["coupling.convergence[0]", "case.yaml:7"]),
     "empty_file": ("", ["case.yaml:1", "empty"]),
+    "key_of_another_acceleration_method": (
+        mutate("{method: aitken, initial_relaxation: 0.5}", "{method: aitken, initial_relaxation: 0.5, filter: qr1}"),
+        ["case.yaml:5", "coupling.acceleration.filter", "does not apply to acceleration method 'aitken'"]),
+    "initial_jacobian_without_operator": (
+        mutate("{method: aitken, initial_relaxation: 0.5}", "{method: iqn-ils, initial_jacobian: added_mass}"),
+        ["case.yaml:5", "coupling.acceleration.initial_jacobian", "not available"]),
+    "serial_structure_on_two_ranks": (mutate("  solver: oscillator\n", "  solver: oscillator\n  ranks: 2\n"),
+                                      ["case.yaml:14", "structure.ranks", "exactly 1 rank"]),
 }
 
 
@@ -92,3 +100,15 @@ def test_error_object_carries_key_path(write_case):
     with pytest.raises(CaseError) as info:
         load_case(write_case(mutate("stiffness: 2900.0", "stiffness: -1.0")))
     assert info.value.key_path[:2] == ("structure", "stiffness")
+
+
+def test_acceleration_sections_hold_their_own_method_keys_only(write_case):
+    """The resolved case carries the defaults of the chosen method and no other method's keys."""
+    aitken = load_case(write_case(OSCILLATOR_CASE))["coupling"]["acceleration"]
+    assert aitken == {"method": "aitken", "initial_relaxation": 0.5}
+    iqn = load_case(write_case(mutate("{method: aitken, initial_relaxation: 0.5}",
+                                      "{method: iqn-ils, initial_jacobian: none}")))["coupling"]["acceleration"]
+    assert iqn == {"method": "iqn-ils", "initial_jacobian": "none", "initial_relaxation": 0.5, "reused_steps": 8,
+                   "filter": "qr2", "filter_limit": 1.0e-3}
+    bare = load_case(write_case(mutate("  acceleration: {method: aitken, initial_relaxation: 0.5}\n", "")))
+    assert bare["coupling"]["acceleration"] == {"method": "aitken", "initial_relaxation": 0.5}
