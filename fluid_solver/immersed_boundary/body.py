@@ -15,7 +15,7 @@ import numpy as np
 from .forcing import ForcingResult, multi_direct_forcing
 from .grid import StaggeredBox
 from .kernels import get_kernel
-from .kinematics import surface_motion, surface_normals
+from .mapping import BeamSurfaceMap
 from .loads import immersed_boundary_loads, internal_fluid_inertia, internal_fluid_inertia_from_acceleration
 from .operators import BoxOperators, remap_faces
 
@@ -32,6 +32,7 @@ class ImmersedBody:
                  comm=None, layout: str = "box", constraint: str = "no_slip"):
         self.interface = interface
         self.surface = surface
+        self.interface_map = BeamSurfaceMap(interface, surface)
         self.box = box
         self.kernel = get_kernel(kernel)
         self.forcing_iterations = int(forcing_iterations)
@@ -62,10 +63,10 @@ class ImmersedBody:
 
     def move(self, kinematics: np.ndarray) -> None:
         """Place the points for node kinematics (n, 12); rebuild J and S only if a point moved."""
-        positions, velocities = surface_motion(self.surface, self.interface, kinematics)
+        positions, velocities = self.interface_map.point_motion(kinematics)
         self.velocities = velocities
         if self.constraint == "no_penetration":
-            self.normals = surface_normals(self.surface, self.interface, kinematics)
+            self.normals = self.interface_map.point_normals(kinematics)
         if self.operators is None or not np.array_equal(positions, self.positions):
             self.positions = positions
             self.operators = BoxOperators.build(self.box, positions, self.surface.area, self.kernel, self.layout,
