@@ -1,5 +1,5 @@
 """The Navier-Stokes added-mass operator (fluid_solver/navier_stokes/added_mass.py) against potential flow
-(docs/references.md "Added mass", docs/wet_modes.md).
+(docs/references.md §3, §7, docs/wet_modes.md).
 
 Quasi-2D cylinder (D = 0.02 m) in a square box of side 8 D with slip walls, periodic along its axis,
 no_penetration (the potential-flow limit of the impulsive start). Exact bracket: the cylinder in a

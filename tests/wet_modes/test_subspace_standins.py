@@ -1,4 +1,4 @@
-"""Wet modes with the analytic fluids (docs/wet_modes.md, docs/references.md "Added mass"), in-process.
+"""Wet modes with the analytic fluids (docs/wet_modes.md, docs/references.md §3, §7), in-process.
 
 - strip theory on a uniform cantilever: the exact Timoshenko frequencies with the added mass
   m_a = C_a rho pi D^2/4 on the translational inertia only (rho A -> rho A + m_a, rho I unchanged);
