@@ -62,6 +62,57 @@ _StrictSafeLoader.add_implicit_resolver(
     list("-+0123456789"))
 
 
+# Limits on what a case file may be (a hostile or broken file is refused in well under a second, with
+# bounded memory, instead of exhausting the recursion limit or expanding an alias bomb): the file's size,
+# nesting depth, and the number of nodes once aliases are expanded. The shipped cases use < 2 % of each.
+MAX_CASE_BYTES = 1 << 20
+MAX_DEPTH = 32
+MAX_NODES = 100_000
+# Largest magnitude of a number: any physical input in SI units is far below; above it, products of two
+# inputs (k x^2, rho v^2 A) overflow float64 at run time.
+MAX_MAGNITUDE = 1.0e100
+
+
+def _check_structure(path: Path, text: str) -> None:
+    """Depth, event count and alias-expanded size of the YAML text, from the event stream (iterative:
+    no recursion, no construction). Raises CaseError naming the line."""
+    if len(text.encode("utf-8", "surrogatepass")) > MAX_CASE_BYTES:
+        raise CaseError(f"{path}: the case file is larger than {MAX_CASE_BYTES >> 10} KiB (not a case file?)")
+    depth, events = 0, 0
+    sizes: dict[str, int] = {}            # anchor -> expanded node count of the anchored node
+    stack: list[list] = []                # open collections: [anchor, expanded count so far]
+    for event in yaml.parse(text, Loader=_StrictSafeLoader):
+        events += 1
+        if events > MAX_NODES:
+            raise CaseError(f"{path}:{event.start_mark.line + 1}: more than {MAX_NODES} YAML nodes "
+                            f"(not a case file?)")
+        if isinstance(event, yaml.AliasEvent):
+            count = sizes.get(event.anchor, 1)
+        elif isinstance(event, (yaml.MappingStartEvent, yaml.SequenceStartEvent)):
+            depth += 1
+            if depth > MAX_DEPTH:
+                raise CaseError(f"{path}:{event.start_mark.line + 1}: nesting deeper than {MAX_DEPTH} levels "
+                                f"(not a case file?)")
+            stack.append([event.anchor, 1])
+            continue
+        elif isinstance(event, (yaml.MappingEndEvent, yaml.SequenceEndEvent)):
+            depth -= 1
+            anchor, count = stack.pop()
+            if anchor:
+                sizes[anchor] = count
+        elif isinstance(event, yaml.ScalarEvent):
+            count = 1
+            if event.anchor:
+                sizes[event.anchor] = 1
+        else:
+            continue
+        if stack:
+            stack[-1][1] += count
+            if stack[-1][1] > MAX_NODES:
+                raise CaseError(f"{path}:{event.start_mark.line + 1}: the aliases (*name) expand to more than "
+                                f"{MAX_NODES} YAML nodes (an alias bomb?)")
+
+
 class _LineIndex:
     """Maps key paths to 1-based line numbers of the YAML source (via the composed node tree)."""
 
@@ -147,6 +198,7 @@ def _parse_override(text: str) -> tuple[list, object, str]:
     if not key or any(not part for part in key.split(".")):
         raise CaseError(f"--set {text!r}: empty key in {key!r}")
     try:
+        _check_structure(Path(f"--set {key}"), raw)
         value = yaml.load(raw, Loader=_StrictSafeLoader) if raw.strip() else ""
     except yaml.YAMLError as exc:
         raise CaseError(f"--set {text!r}: value is not valid YAML ({exc.problem})") from None
@@ -184,7 +236,10 @@ def _apply_override(data: dict, parts: list, value, key: str):
 
 def _non_finite(data, path=()):
     if isinstance(data, float) and not math.isfinite(data):
-        yield path
+        yield path, "NaN or infinity is not a valid value"
+    elif isinstance(data, (int, float)) and not isinstance(data, bool) and abs(data) > MAX_MAGNITUDE:
+        shown = f"{data:.3g}" if isinstance(data, float) else f"an integer of {len(str(abs(data)))} digits"
+        yield path, f"{shown} is too large (|value| > {MAX_MAGNITUDE:g}: it would overflow at run time)"
     elif isinstance(data, dict):
         for k, v in data.items():
             yield from _non_finite(v, path + (k,))
@@ -293,6 +348,7 @@ def load_case(path, overrides=(), check_solvers: bool = True) -> Case:
     except (OSError, UnicodeDecodeError) as exc:
         raise CaseError(f"{path}: cannot read the case file ({exc})") from None
     try:
+        _check_structure(path, text)
         root = yaml.compose(text, Loader=_StrictSafeLoader)
         data = yaml.load(text, Loader=_StrictSafeLoader)
     except yaml.MarkedYAMLError as exc:
@@ -315,8 +371,8 @@ def load_case(path, overrides=(), check_solvers: bool = True) -> Case:
         _apply_override(data, parts, value, key)
         applied[key] = value
     reporter = _Reporter(path, _LineIndex(root), applied)
-    for bad in _non_finite(data):
-        raise reporter.error(bad, "NaN or infinity is not a valid value")
+    for bad, problem in _non_finite(data):
+        raise reporter.error(bad, problem)
     schema = full_schema(data, reporter)
     validator = jsonschema.Draft7Validator(schema)
     errors = _best_error(validator.iter_errors(data))
