@@ -1,6 +1,6 @@
 """`fsi`: the command line of fsi-cosim (DESIGN §5).
 
-    fsi run CASE [--set k=v]... [--output DIR] [--restart DIR]   the coupled MPMD run
+    fsi run CASE [--set k=v]... [--output DIR] [--restart DIR] [--force]   the coupled MPMD run
     fsi validate CASE [--set k=v]...              check the case, run nothing
     fsi launch CASE [--set k=v]... [--output DIR] print the mpiexec and srun --multi-prog commands
     fsi modes CASE [--output DIR]                 eigen-analysis of the structure in vacuum
@@ -12,8 +12,9 @@ Exit codes: 0 success, 2 invalid input (the message names file, line and key), 1
 from __future__ import annotations
 
 import argparse
-import json
+import os
 import shlex
+import signal
 import sys
 from pathlib import Path
 
@@ -38,6 +39,8 @@ def build_parser() -> argparse.ArgumentParser:
     _case_arguments(p)
     p.add_argument("--restart", metavar="DIR", help="continue from a checkpoint folder, or from the latest "
                    "checkpoint of a results folder (output.checkpoint_interval writes them)")
+    p.add_argument("--force", action="store_true", help="run into a folder holding another run's results: "
+                   "empty it first")
     _case_arguments(sub.add_parser("validate", help="check a case file"), output=False)
     _case_arguments(sub.add_parser("launch", help="print the MPMD command for clusters"))
     p = sub.add_parser("modes", help="structure eigen-analysis in vacuum")
@@ -92,48 +95,77 @@ def cmd_launch(args) -> int:
 
 def cmd_run(args) -> int:
     from coupler import launcher
+    from coupler import results as folder
 
     case = load_case(args.case, args.overrides)
     results = case.results_dir(args.output)
-    coupler_args = []
+    coupler_args, restart_folder = [], None
     if args.restart:
         from coupler import checkpoints
 
-        folder = checkpoints.resolve(args.restart)
-        checkpoints.read_coupler_state(folder, case)          # the same checks the coupler makes, before launch
-        coupler_args = ["--restart", str(folder)]
+        # the same checks the coupler makes, before anything is launched or changed
+        restart_folder, _, notes = checkpoints.select(args.restart, case)
+        for note in notes:
+            print(note, file=sys.stderr, flush=True)
+        coupler_args = ["--restart", str(restart_folder)]
     try:
         mpi = launcher.detect_mpi()
     except FileNotFoundError as exc:
         print(f"fsi: {exc}", file=sys.stderr)
         return EXIT_FAILED
     cmd = launcher.mpiexec_command(case, case.path, results, args.overrides, mpi, coupler_args=coupler_args)
-    results.mkdir(parents=True, exist_ok=True)
-    stale = results / "summary.json"
-    if stale.exists():
-        stale.unlink()
-    env = {"FSI_PROGRESS_INTERVAL": "0.25"} if sys.stdout.isatty() else {}
-    print(f"fsi: {case['case']}: {sum(launcher.rank_counts(case).values())} processes "
-          f"({mpi.flavour}), results in {results}", flush=True)
-    code, tail = launcher.run_mpmd(cmd, case["coupling"]["stop_timeout_s"], env)
-    launcher.ensure_run_ended_cleanly(results, code, tail)
-    summary_path = results / "summary.json"
-    summary = json.loads(summary_path.read_text()) if summary_path.exists() else {}
-    if summary.get("status") != "completed":
-        if not summary_path.exists():
-            from coupler.runner import write_json_atomic
-
-            write_json_atomic(summary_path, {"status": "failed", "error": launcher.describe_abnormal_end(tail)})
-        reason = summary.get("error") or launcher.describe_abnormal_end(tail)
-        print(f"fsi: {case['case']} failed: {reason}", file=sys.stderr)
+    folder.make_folder(results)
+    lock = folder.RunLock(results).acquire(case["case"])
+    try:
+        for note in folder.claim(results, case, args.force, restart_folder):
+            print(note, flush=True)
+        _clear_previous_run(results, fresh=not args.restart)
+        env = {folder.LOCK_ENV: str(os.getpid())}
+        if sys.stdout.isatty():
+            env["FSI_PROGRESS_INTERVAL"] = "0.25"
+        print(f"fsi: {case['case']}: {sum(launcher.rank_counts(case).values())} processes "
+              f"({mpi.flavour}), results in {results}", flush=True)
+        interruption = launcher.Interruption()
+        code, tail = launcher.run_mpmd(cmd, case["coupling"]["stop_timeout_s"], env, interruption)
+        summary = launcher.conclude_summary(results, code, tail, interruption)
+    finally:
+        lock.release()
+    if summary["status"] == "interrupted":
+        print(f"fsi: {case['case']} interrupted by {summary.get('signal', interruption.name)} after "
+              f"{summary['steps']} steps (t = {summary['time_end']:.6g} s)"
+              + (f"; final checkpoint {summary['final_checkpoint']}" if summary.get("final_checkpoint") else ""),
+              file=sys.stderr)
+        return 128 + (interruption.signum or signal.SIGTERM)
+    if summary["status"] != "completed":
+        print(f"fsi: {case['case']} failed: {summary.get('error')}", file=sys.stderr)
         return EXIT_INPUT if EXIT_INPUT in (code, summary.get("exit_code")) else EXIT_FAILED
     c = summary["coupling"]
     print(f"fsi: {case['case']} completed: {summary['steps']} steps to t = {summary['time_end']:.6g} s in "
           f"{summary['wall_time_s']:.1f} s; coupling iterations mean {c['iterations_mean']:.2f}, "
           f"max {c['iterations_max']}, non-converged steps {c['nonconverged_steps']}")
     if case["output"]["postprocess"]:
-        return cmd_postprocess(argparse.Namespace(results=str(results), compare=None))
+        try:
+            return cmd_postprocess(argparse.Namespace(results=str(results), compare=None))
+        except OSError as exc:
+            print(f"fsi: {case['case']}: the run completed, the postprocess failed writing into {results}: "
+                  f"{exc.strerror or exc}", file=sys.stderr)
+            return EXIT_FAILED
     return EXIT_OK
+
+
+def _clear_previous_run(results: Path, fresh: bool) -> None:
+    """The summary of a previous run goes (this run writes its own); a fresh run also drops the previous
+    run's checkpoints, which belong to the history it replaces."""
+    try:
+        (results / "summary.json").unlink(missing_ok=True)
+        if fresh and (results / "checkpoints").is_dir():
+            import shutil
+
+            shutil.rmtree(results / "checkpoints")
+            print(f"fsi: removed {results / 'checkpoints'} of the previous run (this run replaces its history)",
+                  flush=True)
+    except OSError as exc:
+        raise CaseError(f"--output {results}: cannot clear the previous run's files ({exc.strerror or exc})") from None
 
 
 def cmd_modes(args) -> int:

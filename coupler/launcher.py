@@ -169,38 +169,151 @@ class _Stream:
             self.out.flush()
 
 
-def run_mpmd(cmd: list[str], stop_timeout_s: float, env_extra: dict | None = None) -> tuple[int, list[str]]:
-    """Run the MPI job, stream its output, make sure it ends. Returns (exit code, last output lines)."""
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+INTERRUPT_BUDGET_S = 4.5     # after SIGINT/SIGTERM/SIGHUP the job is killed outright by then (issue: 5 s)
+
+
+def _session_processes(sid: int) -> list[tuple[int, str]]:
+    """(pid, command line) of the live processes of session `sid` (Linux /proc; [] elsewhere)."""
+    out = []
+    try:
+        entries = os.listdir("/proc")
+    except OSError:
+        return out
+    for entry in entries:
+        if not entry.isdigit():
+            continue
+        try:
+            with open(f"/proc/{entry}/stat", "rb") as f:
+                stat = f.read().decode(errors="replace")
+            fields = stat[stat.rindex(")") + 2:].split()
+            if fields[0] == "Z" or int(fields[3]) != sid:            # state, ..., session id
+                continue
+            with open(f"/proc/{entry}/cmdline", "rb") as f:
+                out.append((int(entry), f.read().replace(b"\0", b" ").decode(errors="replace")))
+        except (OSError, ValueError, IndexError):
+            continue
+    return out
+
+
+def _signal_coupler(sid: int, signum: int) -> bool:
+    """Ask the coupler of the job (session `sid`) to stop: it stops the solvers, writes the final checkpoint
+    and the summary. False if it is not running (yet)."""
+    found = False
+    for pid, cmdline in _session_processes(sid):
+        if " -m coupler " in f" {cmdline} " or cmdline.rstrip().endswith("-m coupler"):
+            try:
+                os.kill(pid, signum)
+                found = True
+            except ProcessLookupError:
+                pass
+    return found
+
+
+def _kill_session(sid: int) -> None:
+    """SIGKILL whatever is left of the job (mpiexec's process group and anything it left in its session)."""
+    members = _session_processes(sid)
+    if not members:
+        return
+    try:
+        os.killpg(sid, signal.SIGKILL)
+    except (ProcessLookupError, PermissionError):
+        pass
+    for pid, _ in members:
+        try:
+            os.kill(pid, signal.SIGKILL)
+        except (ProcessLookupError, PermissionError):
+            pass
+
+
+def _die_with_parent() -> None:
+    """In the child before exec: SIGTERM when `fsi` itself dies (even by SIGKILL), so no job is orphaned."""
+    try:
+        import ctypes
+
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)          # PR_SET_PDEATHSIG
+    except Exception:  # noqa: BLE001 - not Linux: the signal handlers of `fsi` still own the job
+        pass
+
+
+class Interruption:
+    """The stop signal `fsi run` received (first one wins; a second one kills the job at once)."""
+
+    def __init__(self):
+        self.signum = None
+        self.deadline = None
+        self.again = False
+
+    @property
+    def name(self) -> str | None:
+        return signal.Signals(self.signum).name if self.signum else None
+
+
+def run_mpmd(cmd: list[str], stop_timeout_s: float, env_extra: dict | None = None,
+             interruption: Interruption | None = None) -> tuple[int, list[str]]:
+    """Run the MPI job, stream its output, make sure it ends. Returns (exit code, last output lines).
+
+    SIGINT, SIGTERM and SIGHUP to `fsi` are forwarded to the coupler (which stops everybody in order); the
+    job is killed outright `INTERRUPT_BUDGET_S` after the signal, or at a second signal. When the job has
+    ended, nothing of it is left running."""
     env = dict(os.environ)
     env.update(THREAD_VARIABLES)
     env.update(env_extra or {})
+    interruption = interruption or Interruption()
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, bufsize=1,
-                            env=env, start_new_session=True)
+                            env=env, start_new_session=True, preexec_fn=_die_with_parent)
     stream = _Stream()
     tail: list[str] = []
+
+    def on_signal(signum, frame):
+        if interruption.signum is not None:
+            interruption.again = True
+            return
+        interruption.signum = signum
+        interruption.deadline = time.monotonic() + INTERRUPT_BUDGET_S
+        if not _signal_coupler(proc.pid, signal.SIGTERM):
+            interruption.again = True          # still starting (MPI_Init): nothing to save, end it now
+
+    previous = {}
+    in_main_thread = threading.current_thread() is threading.main_thread()
+    for signum in STOP_SIGNALS if in_main_thread else ():
+        previous[signum] = signal.signal(signum, on_signal)
 
     def reader():
         for line in proc.stdout:
             tail.append(line.rstrip("\n"))
             del tail[:-40]
-            stream.feed(line)
+            try:
+                stream.feed(line)
+            except OSError:        # our own output is gone (closed terminal after SIGHUP): keep reading
+                pass
 
     thread = threading.Thread(target=reader, daemon=True)
     thread.start()
     try:
         while proc.poll() is None:
+            now = time.monotonic()
+            if interruption.again or (interruption.deadline is not None and now > interruption.deadline):
+                _kill_session(proc.pid)
+                tail.append(f"fsi: the MPI job did not end within {INTERRUPT_BUDGET_S:g} s of {interruption.name}; "
+                            f"killed it" if not interruption.again else f"fsi: killed the MPI job ({interruption.name})")
+                break
             # After the coupler declared failure, the job must end within its stop timeout: enforce it.
-            if stream.failed_at is not None and time.monotonic() - stream.failed_at > stop_timeout_s + 10:
+            if stream.failed_at is not None and now - stream.failed_at > stop_timeout_s + 10:
                 _kill(proc)
                 tail.append("fsi: the MPI job did not end after the failure; killed it")
                 break
-            time.sleep(0.1)
-    except KeyboardInterrupt:
-        _kill(proc, signal.SIGINT)
-        tail.append("fsi: interrupted")
-    proc.wait()
-    thread.join(timeout=5)
-    stream.close()
+            time.sleep(0.05)
+        proc.wait()
+    finally:
+        _kill_session(proc.pid)                # no process of the job outlives `fsi`
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+    thread.join(timeout=2)
+    try:
+        stream.close()
+    except OSError:
+        pass
     return proc.returncode, tail
 
 
@@ -224,18 +337,33 @@ def describe_abnormal_end(tail: list[str]) -> str:
     return tail[-1].strip() if tail else "no output"
 
 
-def ensure_run_ended_cleanly(results: Path, code: int, tail: list[str]) -> None:
-    """If the job died without the coupler writing a final summary, write it now."""
+def conclude_summary(results: Path, code: int, tail: list[str], interruption: Interruption | None = None) -> dict:
+    """The final `summary.json` after the job ended: the coupler's, completed where the job died before the
+    coupler could finish it (status, error, the signal), with `steps`/`time_end` those of the history unless
+    the run completed. Never raises: on a full or vanished folder the summary is returned, not written."""
     import json
 
+    from coupler.results import history_extent
     from coupler.runner import write_json_atomic
 
     summary_path = results / "summary.json"
-    if not summary_path.exists():
-        return
-    summary = json.loads(summary_path.read_text())
-    if summary.get("status") == "running":
+    try:
+        summary = json.loads(summary_path.read_text())
+    except (OSError, ValueError):
+        summary = {}
+    before = dict(summary)
+    signame = interruption.name if interruption is not None else None
+    if signame and summary.get("status") != "interrupted":
+        summary.update(status="interrupted", error=f"interrupted by {signame}", signal=signame)
+    elif summary.get("status") in (None, "running"):
         summary["status"] = "failed"
-        summary["error"] = f"MPI job ended with exit code {code} before the coupler finished: " \
-                           f"{describe_abnormal_end(tail)}"
-        write_json_atomic(summary_path, summary)
+        summary["error"] = (f"MPI job ended with exit code {code} before the coupler finished: "
+                            f"{describe_abnormal_end(tail)}")
+    if summary["status"] != "completed":
+        summary["steps"], summary["time_end"] = history_extent(results)
+    if summary != before:
+        try:
+            write_json_atomic(summary_path, summary)
+        except OSError as exc:
+            print(f"fsi: could not write {summary_path}: {exc.strerror or exc}", file=sys.stderr, flush=True)
+    return summary

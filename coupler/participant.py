@@ -79,6 +79,8 @@ class Participant:
         self.logs = logs
         self.name = f"{role} rank {connection.rank} ({socket.gethostname()})"
         self.fault = injected_fault(role, connection.rank)
+        self.checkpointing = bool(context.case.get("output", {}).get("checkpoint_interval")) if solver else False
+        self.snapshot = None          # committed state while a step is in progress (checkpointing runs)
         self.cpu_start = time.process_time()
 
     def reply(self, kind, header=None, arrays=None):
@@ -117,7 +119,8 @@ class Participant:
         protocol.wait_all([self.conn.local.Ibarrier()])
 
     def write_checkpoint(self, folder) -> None:
-        arrays = {k: np.asarray(v) for k, v in self.solver.checkpoint().items()}
+        state = self.snapshot if self.snapshot is not None else self.solver.checkpoint()
+        arrays = {k: np.asarray(v) for k, v in state.items()}
         path = self.state_file(folder)
         tmp = path.with_name(path.stem + ".tmp.npz")
         np.savez(tmp, **arrays)
@@ -139,6 +142,9 @@ class Participant:
         while True:
             msg = self.next_message()
             if msg.kind == "begin":
+                if self.checkpointing:
+                    # the committed state, for a checkpoint asked for before this step commits (a stop signal)
+                    self.snapshot = self.solver.checkpoint()
                 self.solver.begin_step(msg.header["t"], msg.header["dt"])
             elif msg.kind == "solve":
                 faulty = self.fault is not None and self.fault[0] == msg.header["step"]
@@ -153,6 +159,7 @@ class Participant:
                 self.reply(out_kind, {"iteration": msg.header["iteration"]}, {out_kind: result})
             elif msg.kind == "commit":
                 records = {k: np.asarray(v, dtype=float) for k, v in (self.solver.commit() or {}).items()}
+                self.snapshot = None
                 if self.is_root:
                     for key, value in records.items():
                         check_finite(value, f"the recorded {key!r} at step {msg.header['step']}")

@@ -8,8 +8,10 @@ completed step.
 from __future__ import annotations
 
 import argparse
+import copy
 import json
 import os
+import signal
 import sys
 import time
 from pathlib import Path
@@ -26,6 +28,35 @@ from coupler.solver_api import InterfaceDescription
 EXIT_OK, EXIT_FAILED, EXIT_INPUT = 0, 1, 2
 
 
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+#: the stop signal received (`fsi run` forwards SIGINT, SIGTERM and SIGHUP here), None while running
+STOP_SIGNAL: list = [None]
+# Budget of an interrupted run, from the signal: the final checkpoint, then the stop of every process;
+# `fsi run` kills the job outright at 4.5 s (coupler/launcher.py).
+FINAL_CHECKPOINT_BUDGET_S, STOP_BUDGET_S = 2.0, 3.5
+# Watchdog of the solve and commit replies (coupling.solve_timeout_s unset): 10x the slowest reply seen, at
+# least 60 s, and 600 s before the first reply of the run (set-up work in a first solve).
+AUTO_TIMEOUT_FACTOR, AUTO_TIMEOUT_MIN_S, FIRST_REPLY_TIMEOUT_S = 10.0, 60.0, 600.0
+
+
+def _on_stop_signal(signum, frame):
+    if STOP_SIGNAL[0] is None:
+        STOP_SIGNAL[0] = signum          # acted on at the next safe point: no write is cut in half
+
+
+def install_stop_handlers() -> None:
+    for signum in STOP_SIGNALS:
+        signal.signal(signum, _on_stop_signal)
+
+
+class Interrupted(Exception):
+    """A stop signal arrived; raised at a safe point (between steps, or while waiting for a solve)."""
+
+    def __init__(self, signum):
+        self.signame = signal.Signals(signum).name
+        super().__init__(f"interrupted by {self.signame}")
+
+
 class ParticipantFailed(RuntimeError):
     def __init__(self, process: str, reason: str, input_error: bool = False):
         super().__init__(f"{process}: {reason}")
@@ -34,17 +65,37 @@ class ParticipantFailed(RuntimeError):
 
 def write_json_atomic(path: Path, data: dict) -> None:
     tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(data, indent=2) + "\n")
-    os.replace(tmp, path)
+    try:
+        tmp.write_text(json.dumps(data, indent=2) + "\n")
+        os.replace(tmp, path)
+    except OSError:
+        try:
+            tmp.unlink(missing_ok=True)        # a full disk: no half-written file left behind
+        except OSError:
+            pass
+        raise
 
 
 class Postbox:
     """The coupler's view of both solver groups: posts to all ranks, waits politely for replies, and turns an
     `error` message from any rank of any group into `ParticipantFailed` while waiting for anything."""
 
-    def __init__(self, channels: dict[str, protocol.Channel]):
+    def __init__(self, channels: dict[str, protocol.Channel], solve_timeout_s: float | None = None):
         self.channels = channels
         self.inbox: list[tuple[str, protocol.Message]] = []
+        self.solve_timeout_s = solve_timeout_s      # None: automatic (see AUTO_TIMEOUT_FACTOR)
+        self.slowest_s = None                       # slowest watched reply so far
+
+    def timeout_s(self) -> float:
+        if self.solve_timeout_s is not None:
+            return self.solve_timeout_s
+        if self.slowest_s is None:
+            return FIRST_REPLY_TIMEOUT_S
+        return max(AUTO_TIMEOUT_MIN_S, AUTO_TIMEOUT_FACTOR * self.slowest_s)
+
+    def host(self, role: str) -> str:
+        addresses = self.channels[role].remote_doorbells
+        return f" ({addresses[0][0]})" if addresses and addresses[0] else ""
 
     def post_all(self, role: str, kind: str, header=None, arrays=None) -> None:
         channel = self.channels[role]
@@ -62,7 +113,13 @@ class Postbox:
                                             msg.header.get("input_error", False))
                 self.inbox.append((role, msg))
 
-    def expect(self, role: str, kind: str) -> protocol.Message:
+    def expect(self, role: str, kind: str, watch: str | None = None, interruptible: bool = False,
+               deadline: float | None = None, skip_others: bool = False) -> protocol.Message | None:
+        """The next `kind` message of `role`'s rank 0. `watch` (what was asked, for the message): the
+        watchdog applies; `interruptible`: a stop signal raises Interrupted while waiting; `deadline`:
+        None is returned when it passes; `skip_others`: other replies still on their way are dropped."""
+        start = time.monotonic()
+        limit = start + self.timeout_s() if watch else None
         self._collect()
         # sleep on the doorbell when every peer can ring it and none of our own sends is still in flight
         # (a large send may need this process to drive it); otherwise the polling schedule
@@ -75,9 +132,29 @@ class Postbox:
                 if r == role and msg.source == 0:
                     del self.inbox[i]
                     if msg.kind != kind:
+                        if skip_others:
+                            break
                         raise protocol.ProtocolError(f"{role} answered {msg.kind!r}, expected {kind!r}")
+                    if watch:
+                        waited = time.monotonic() - start
+                        self.slowest_s = max(self.slowest_s or 0.0, waited)
                     return msg
-            backoff.wait()
+            else:
+                now = time.monotonic()
+                if interruptible and STOP_SIGNAL[0] is not None:
+                    raise Interrupted(STOP_SIGNAL[0])
+                if limit is not None and now > limit:
+                    size = self.channels[role].remote_size
+                    raise ParticipantFailed(
+                        f"{role} rank 0{self.host(role)}", f"no answer to {watch} within {limit - start:.3g} s: the "
+                        f"process hangs" + (f" (or another of the {size} {role} ranks it waits for)" if size > 1
+                                            else "") + " (watchdog: coupling.solve_timeout_s"
+                        + (")" if self.solve_timeout_s is not None else
+                           f" unset: {AUTO_TIMEOUT_FACTOR:g}x the slowest reply so far, at least "
+                           f"{AUTO_TIMEOUT_MIN_S:g} s)"))
+                if deadline is not None and now > deadline:
+                    return None
+                backoff.wait()
 
     def stop_all(self, reason: str, timeout_s: float) -> bool:
         """Tell every process to stop; True if all acknowledged within the timeout."""
@@ -108,8 +185,8 @@ class RemoteSolver:
         self.step = 0
         self.iteration = 0
 
-    def _reply(self, kind):
-        msg = self.postbox.expect(self.role, kind)
+    def _reply(self, kind, **wait):
+        msg = self.postbox.expect(self.role, kind, **wait)
         for line in msg.header.get("log", []):
             self.log(line)
         return msg
@@ -123,7 +200,8 @@ class RemoteSolver:
         self.iteration += 1
         self.postbox.post_all(self.role, "solve", {"step": self.step, "iteration": self.iteration},
                               {self.in_name: data})
-        result = self._reply(self.out_name).arrays[self.out_name]
+        result = self._reply(self.out_name, watch=f"solve (step {self.step}, iteration {self.iteration})",
+                             interruptible=True).arrays[self.out_name]
         if not np.all(np.isfinite(result)):
             raise ParticipantFailed(f"{self.role} rank 0", f"returned non-finite {self.out_name} at step "
                                     f"{self.step} iteration {self.iteration}")
@@ -131,7 +209,7 @@ class RemoteSolver:
 
     def commit(self) -> dict:
         self.postbox.post_all(self.role, "commit", {"step": self.step})
-        return self._reply("records").arrays
+        return self._reply("records", watch=f"commit (step {self.step})").arrays
 
     def finish(self, status) -> dict:
         self.postbox.post_all(self.role, "finish", {"status": status})
@@ -147,31 +225,32 @@ class Run:
         self.cpu0 = time.process_time()
         self.steps_done = 0
         self.time_end = 0.0
-        self.iterations: list[int] = []
+        # coupling iterations per step as running counters (count, sum, max): flat memory over any run
+        self.its_count, self.its_sum, self.its_max = 0, 0, 0
         self.nonconverged = 0
         self.summary_extra = {}
+        self.history = None              # opened by execute(); on a restart once every state has loaded
+        self.in_step = None              # (scheme state at the start of the step in progress) or None
+        self.last_checkpoint = 0
+        self.results_id = _folder_id(results)
         self.log_file = open(results / "log.txt", "a" if restart else "w", buffering=1)
         if restart:
-            folder, state = restart
-            self.history = History(results / "history.h5", Path(state["results"]) / "history.h5", state["step"])
-            self.summary_extra["restarted_from"] = str(folder)
-        else:
-            self.history = History(results / "history.h5")
+            self.summary_extra["restarted_from"] = str(restart[0])
 
     def log(self, line: str, echo: bool = False) -> None:
-        self.log_file.write(line + "\n")
         if echo:
             print(line, flush=True)
+        if self.log_file is not None:
+            self.log_file.write(line + "\n")
 
     def summary(self, status: str, error: str | None) -> dict:
         coupling = self.case["coupling"]
-        its = np.array(self.iterations) if self.iterations else np.zeros(1)
         return {
             "case": self.case["case"], "status": status, "error": error, "steps": self.steps_done,
             "time_end": self.time_end, "wall_time_s": round(time.monotonic() - self.t0, 3),
             "coupling": {"scheme": coupling["scheme"], "acceleration": coupling["acceleration"]["method"],
-                         "iterations_mean": float(its.mean()), "iterations_max": int(its.max()),
-                         "nonconverged_steps": self.nonconverged},
+                         "iterations_mean": self.its_sum / self.its_count if self.its_count else 0.0,
+                         "iterations_max": self.its_max, "nonconverged_steps": self.nonconverged},
             "ranks": dict(self.conn.sizes),
             "coupler": {"cpu_time_s": round(time.process_time() - self.cpu0, 3)},
             **self.summary_extra,
@@ -185,7 +264,7 @@ class Run:
 
     def execute(self) -> None:
         case = self.case
-        postbox = Postbox(self.conn.channels)
+        postbox = Postbox(self.conn.channels, case["coupling"].get("solve_timeout_s"))
         self.postbox = postbox
         fluid = RemoteSolver(postbox, "fluid", self.log)
         structure = RemoteSolver(postbox, "structure", self.log)
@@ -206,15 +285,27 @@ class Run:
         steps = int(round(t_end / dt))
         scheme = CouplingScheme(case["coupling"], self.log)
         scheme.initialize(kinematics0)
+        self.scheme, self.solvers = scheme, (fluid, structure)
         first = 1
         if self.restart:
             first = self.resume(scheme, (fluid, structure)) + 1
+            folder, state = self.restart
+            # only now, with every state loaded, is the history cut (or copied) to the checkpoint's step
+            self.history = History(self.results / "history.h5", Path(state["results"]) / "history.h5",
+                                   state["step"])
+        else:
+            self.history = History(self.results / "history.h5")
         interval = float(os.environ.get("FSI_PROGRESS_INTERVAL", case["output"]["progress_interval_s"]))
         progress = Progress(steps, steps * dt, interval)
         names = [m.data for m in scheme.measures]
         checkpoint_interval = case["output"]["checkpoint_interval"]
         for step in range(first, steps + 1):
+            if STOP_SIGNAL[0] is not None:
+                raise Interrupted(STOP_SIGNAL[0])
+            self.check_results_folder()
             t = (step - 1) * dt
+            # the scheme's committed state, for a final checkpoint if a signal ends this step
+            self.in_step = self.scheme_state() if checkpoint_interval else ()
             result = scheme.advance(fluid, structure, step, t, dt)
             records = {}
             records.update(fluid.commit())
@@ -227,16 +318,23 @@ class Run:
                 row[f"coupling/relative_residuals/{name}"] = np.array(min(m.relative, 1e300))
             row.update(records)
             self.history.append(row)
+            self.in_step = None
             self.steps_done, self.time_end = step, step * dt
-            self.iterations.append(result.iterations)
+            self.its_count += 1
+            self.its_sum += result.iterations
+            self.its_max = max(self.its_max, result.iterations)
             if not result.converged:
                 self.nonconverged += 1
                 self.log(f"step {step}: not converged after {result.iterations} iterations, accepted")
             progress.update(step, step * dt, result.iterations, result.residual)
             if checkpoint_interval and step % checkpoint_interval == 0 and step < steps:
-                self.write_checkpoint(step, scheme, (fluid, structure))
+                self.write_checkpoint(step, self.scheme_state())
         self.summary_extra["fluid"] = fluid.finish("completed")
         self.summary_extra["structure"] = structure.finish("completed")
+
+    def check_results_folder(self) -> None:
+        if _folder_id(self.results) != self.results_id:
+            raise OSError(f"the results folder {self.results} was removed or replaced during the run")
 
     def require_restart_support(self, restartable: dict) -> None:
         if not (self.case["output"]["checkpoint_interval"] or self.restart):
@@ -248,21 +346,49 @@ class Run:
                                         f"{self.case[role]['solver']!r} cannot write or read checkpoints yet",
                                         input_error=True)
 
-    def write_checkpoint(self, step: int, scheme, solvers) -> None:
+    def scheme_state(self) -> dict:
+        scheme = self.scheme
+        return copy.deepcopy({"predictor": scheme.predictor, "acceleration": scheme.acceleration,
+                              "kinematics_last": scheme.kinematics_last, "loads_last": scheme.loads_last})
+
+    def write_checkpoint(self, step: int, scheme_state: dict, deadline: float | None = None) -> bool:
+        """Every rank's state and the coupler's at `step`; False if a solver did not answer by `deadline`
+        (then the folder has no `complete` marker and is never used)."""
+        from coupler.results import physics
+
         folder = checkpoints.step_folder(self.results, step)
         folder.mkdir(parents=True, exist_ok=True)
-        for solver in solvers:
+        for solver in self.solvers:
             self.postbox.post_all(solver.role, "checkpoint", {"step": step, "folder": str(folder.resolve())})
-        for solver in solvers:
-            solver._reply("checkpointed")
+        for solver in self.solvers:
+            if solver._reply("checkpointed", deadline=deadline, skip_others=deadline is not None) is None:
+                return False
         checkpoints.write_coupler_state(folder, {
             "step": step, "dt": self.case["time"]["dt"], "results": str(self.results.resolve()),
             "ranks": {"fluid": self.case["fluid"]["ranks"], "structure": self.case["structure"]["ranks"]},
-            "predictor": scheme.predictor, "acceleration": scheme.acceleration,
-            "kinematics_last": scheme.kinematics_last, "loads_last": scheme.loads_last,
-            "iterations": list(self.iterations), "nonconverged": self.nonconverged})
+            **scheme_state, "iterations_stats": (self.its_count, self.its_sum, self.its_max),
+            "nonconverged": self.nonconverged}, physics(self.case.data))
         checkpoints.prune(self.results)
+        self.last_checkpoint = step
         self.log(f"step {step}: checkpoint written to {folder}")
+        return True
+
+    def final_checkpoint(self, deadline: float) -> None:
+        """After a stop signal: the checkpoint of the last committed step, if checkpoints are on."""
+        step = self.steps_done
+        if not self.case["output"]["checkpoint_interval"] or not hasattr(self, "scheme") or step == 0 \
+                or self.history is None:
+            return
+        if step == self.last_checkpoint:
+            self.summary_extra["final_checkpoint"] = str(checkpoints.step_folder(self.results, step))
+            return
+        state = self.in_step if self.in_step else self.scheme_state()
+        if self.write_checkpoint(step, state, deadline):
+            self.summary_extra["final_checkpoint"] = str(checkpoints.step_folder(self.results, step))
+        else:
+            self.summary_extra["final_checkpoint"] = None
+            self.log(f"step {step}: no final checkpoint: a solver did not answer within "
+                     f"{FINAL_CHECKPOINT_BUDGET_S:g} s")
 
     def resume(self, scheme, solvers) -> int:
         folder, state = self.restart
@@ -273,14 +399,44 @@ class Run:
             solver.step = state["step"]
         scheme.predictor, scheme.acceleration = state["predictor"], state["acceleration"]
         scheme.kinematics_last, scheme.loads_last = state["kinematics_last"], state["loads_last"]
-        self.iterations, self.nonconverged = list(state["iterations"]), state["nonconverged"]
+        if "iterations_stats" in state:
+            self.its_count, self.its_sum, self.its_max = state["iterations_stats"]
+        else:                                   # checkpoints of earlier versions: the list itself
+            its = list(state["iterations"])
+            self.its_count, self.its_sum, self.its_max = len(its), sum(its), max(its, default=0)
+        self.nonconverged = state["nonconverged"]
         self.steps_done, self.time_end = state["step"], state["step"] * state["dt"]
+        self.last_checkpoint = state["step"]
         self.log(f"restarted from {folder} at step {state['step']}", echo=True)
         return state["step"]
 
     def close(self):
-        self.history.close()
-        self.log_file.close()
+        """Close the history and the log; never raises (a full disk may refuse the last flush)."""
+        for closer in (lambda: self.history and self.history.close(), lambda: self.log_file and self.log_file.close()):
+            try:
+                closer()
+            except Exception:  # noqa: BLE001 - the failure is reported already; the data flushed so far stays
+                pass
+        self.log_file = None
+
+
+def _folder_id(path: Path):
+    try:
+        st = os.stat(path)
+        return st.st_dev, st.st_ino
+    except OSError:
+        return None
+
+
+def _quietly(action, *args, **kwargs):
+    """Run a step of the failure path; a second failure (full disk, vanished folder) is printed, not raised."""
+    try:
+        action(*args, **kwargs)
+        return True
+    except Exception as exc:  # noqa: BLE001 - the failure path must never raise
+        print(f"fsi coupler: {getattr(action, '__name__', 'cleanup')}: {type(exc).__name__}: {exc}",
+              file=sys.stderr, flush=True)
+        return False
 
 
 def prepare_results(case, results: Path) -> None:
@@ -297,14 +453,31 @@ def parse_args(argv):
     return parser.parse_args(argv)
 
 
+def _describe_failure(exc: BaseException) -> tuple[str, int]:
+    if isinstance(exc, ParticipantFailed):
+        return str(exc), EXIT_INPUT if exc.input_error else EXIT_FAILED
+    if isinstance(exc, CouplingNotConverged):
+        return f"coupler: {exc}", EXIT_FAILED
+    if isinstance(exc, OSError) and exc.filename is None and exc.strerror is None:
+        return f"coupler: {exc}", EXIT_FAILED
+    if isinstance(exc, OSError):
+        return f"coupler: cannot write the results: {exc.strerror or exc}" + (
+            f" ({exc.filename})" if exc.filename else ""), EXIT_FAILED
+    return f"coupler: {type(exc).__name__}: {exc}", EXIT_FAILED
+
+
 def main(argv=None) -> int:
+    install_stop_handlers()
     args = parse_args(sys.argv[1:] if argv is None else argv)
+    lock = None
     try:
         case = load_case(args.case, args.overrides)
         restart = None
         if args.restart:
-            folder = checkpoints.resolve(args.restart)
-            restart = (folder, checkpoints.read_coupler_state(folder, case))
+            folder, state, _ = checkpoints.select(args.restart, case)
+            restart = (folder, state)
+        results = Path(args.results) if args.results else case.results_dir()
+        lock = _own_folder(results, case)
     except CaseError as exc:
         print(f"fsi: invalid input: {exc}", file=sys.stderr, flush=True)
         return EXIT_INPUT
@@ -315,32 +488,69 @@ def main(argv=None) -> int:
         print(f"fsi coupler: {exc}", file=sys.stderr, flush=True)
         protocol.mpi().COMM_WORLD.Abort(EXIT_FAILED)
         return EXIT_FAILED
-    results = Path(args.results) if args.results else case.results_dir()
-    prepare_results(case, results)
-    run = Run(case, results, conn, restart)
-    run.write_summary("running")
-    status, error, code = "completed", None, EXIT_OK
+    run = None
+    status, error, code, signame = "completed", None, EXIT_OK, None
+    interrupted_at = None
     try:
+        prepare_results(case, results)
+        run = Run(case, results, conn, restart)
+        run.write_summary("running")
         run.execute()
-    except ParticipantFailed as exc:
-        status, error = "failed", str(exc)
-        code = EXIT_INPUT if exc.input_error else EXIT_FAILED
-    except CouplingNotConverged as exc:
-        status, error, code = "failed", f"coupler: {exc}", EXIT_FAILED
+    except Interrupted as exc:
+        interrupted_at = time.monotonic()
+        status, error, code, signame = "interrupted", str(exc), EXIT_FAILED, exc.signame
     except Exception as exc:  # noqa: BLE001 - report, stop everybody, never hang
-        status, error, code = "failed", f"coupler: {type(exc).__name__}: {exc}", EXIT_FAILED
-    if status == "failed":
-        run.log(f"run failed: {error}")
-        print(f"fsi: run failed: {error}", file=sys.stderr, flush=True)
-        run.write_summary(status, error, code)
-        clean = run.postbox.stop_all(error, case["coupling"]["stop_timeout_s"]) if hasattr(run, "postbox") \
-            else Postbox(conn.channels).stop_all(error, case["coupling"]["stop_timeout_s"])
-        run.close()
+        status = "failed"
+        error, code = _describe_failure(exc)
+    if status == "completed" and STOP_SIGNAL[0] is not None:
+        signame = signal.Signals(STOP_SIGNAL[0]).name          # arrived after the last step: it completed
+    if status != "completed":
+        print(f"fsi: run {status}: {error}", file=sys.stderr, flush=True)
+        if run is not None:
+            _quietly(run.log, f"run {status}: {error}")
+        stop_timeout = case["coupling"]["stop_timeout_s"]
+        if interrupted_at is not None and run is not None:
+            _quietly(run.final_checkpoint, interrupted_at + FINAL_CHECKPOINT_BUDGET_S)
+            stop_timeout = max(0.2, min(stop_timeout, interrupted_at + STOP_BUDGET_S - time.monotonic()))
+        if run is not None:
+            if signame:
+                run.summary_extra["signal"] = signame
+            _quietly(run.write_summary, status, error, code if status == "failed" else None)
+        else:
+            _quietly(write_json_atomic, results / "summary.json", {"case": case["case"], "status": status,
+                                                                   "error": error, "steps": 0, "time_end": 0.0})
+        postbox = getattr(run, "postbox", None) or Postbox(conn.channels)
+        clean = False
+        try:
+            clean = postbox.stop_all(error, stop_timeout)
+        except Exception:  # noqa: BLE001 - a broken channel: the abort below ends everybody
+            clean = False
+        if run is not None:
+            run.close()
         if not clean:
             print("fsi: some processes did not stop in time; aborting the MPI job", file=sys.stderr, flush=True)
             conn.world.Abort(code)
         return code
-    run.write_summary(status, error)
-    run.log(f"run completed: {run.steps_done} steps, wall time {time.monotonic() - run.t0:.2f} s")
+    try:
+        run.write_summary(status, error)
+        run.log(f"run completed: {run.steps_done} steps, wall time {time.monotonic() - run.t0:.2f} s")
+    except OSError as exc:
+        print(f"fsi: run failed: coupler: cannot write the results: {exc.strerror or exc}", file=sys.stderr,
+              flush=True)
+        run.close()
+        return EXIT_FAILED
     run.close()
     return code
+
+
+def _own_folder(results: Path, case):
+    """The run's lock on its results folder: `fsi run` holds it already (FSI_RUN_LOCK_PID names it);
+    started by hand, the coupler takes it (CaseError when another run holds it)."""
+    from coupler import results as folder
+
+    holder = os.environ.get(folder.LOCK_ENV)
+    lock = folder.RunLock(results)
+    if holder and holder.isdigit() and lock.held_by(int(holder)):
+        return None
+    folder.make_folder(results)
+    return lock.acquire(case["case"])

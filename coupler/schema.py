@@ -67,6 +67,10 @@ COUPLING = {
                               "description": "s; a participant that has not started by then is reported"},
         "stop_timeout_s": {"type": "number", "exclusiveMinimum": 0, "default": 3.0,
                            "description": "s; after a failure, processes still busy then are killed"},
+        "solve_timeout_s": {"type": "number", "exclusiveMinimum": 0,
+                            "description": "s; a solve or commit not answered by then fails the run naming the "
+                                           "process (unset: 10x the slowest answer so far, at least 60 s; 600 s "
+                                           "for the first)"},
     },
 }
 
