@@ -64,10 +64,11 @@ _StrictSafeLoader.add_implicit_resolver(
 
 # Limits on what a case file may be (a hostile or broken file is refused in well under a second, with
 # bounded memory, instead of exhausting the recursion limit or expanding an alias bomb): the file's size,
-# nesting depth, and the number of nodes once aliases are expanded. The shipped cases use < 2 % of each.
+# nesting depth, and the number of nodes once aliases are expanded. The shipped cases have at most 340
+# nodes, depth 5 and 4 KB.
 MAX_CASE_BYTES = 1 << 20
 MAX_DEPTH = 32
-MAX_NODES = 100_000
+MAX_NODES = 20_000
 # Largest magnitude of a number: any physical input in SI units is far below; above it, products of two
 # inputs (k x^2, rho v^2 A) overflow float64 at run time.
 MAX_MAGNITUDE = 1.0e100
@@ -81,7 +82,10 @@ def _check_structure(path: Path, text: str) -> None:
     depth, events = 0, 0
     sizes: dict[str, int] = {}            # anchor -> expanded node count of the anchored node
     stack: list[list] = []                # open collections: [anchor, expanded count so far]
-    for event in yaml.parse(text, Loader=_StrictSafeLoader):
+    # libyaml's event parser where Debian ships it (20x faster than the pure-Python one: the limits are
+    # reached in milliseconds); the events are the same
+    parser = yaml.CSafeLoader if getattr(yaml, "__with_libyaml__", False) else _StrictSafeLoader
+    for event in yaml.parse(text, Loader=parser):
         events += 1
         if events > MAX_NODES:
             raise CaseError(f"{path}:{event.start_mark.line + 1}: more than {MAX_NODES} YAML nodes "

@@ -129,6 +129,7 @@ class _Stream:
         self.progress_shown = False
         self.block: list[str] | None = None
         self.failed_at = None
+        self.failure = None            # the coupler's own failure message (when it could not write the summary)
 
     def _emit(self, line: str) -> None:
         if self.tty and line.startswith(PROGRESS_PREFIX):
@@ -144,8 +145,11 @@ class _Stream:
 
     def feed(self, line: str) -> None:
         line = line.rstrip("\n")
+        if line.startswith("[warn] Epoll"):       # libevent inside Open MPI, tearing down an interrupted job
+            return
         if line.startswith("fsi: run failed"):
             self.failed_at = time.monotonic()
+            self.failure = self.failure or line[len("fsi: run failed: "):]
         if set(line) == {"-"} and len(line) > 20:           # Open MPI banner delimiter
             if self.block is None:
                 self.block = []
@@ -271,7 +275,7 @@ def run_mpmd(cmd: list[str], stop_timeout_s: float, env_extra: dict | None = Non
             return
         interruption.signum = signum
         interruption.deadline = time.monotonic() + INTERRUPT_BUDGET_S
-        if not _signal_coupler(proc.pid, signal.SIGTERM):
+        if not _signal_coupler(proc.pid, signum):
             interruption.again = True          # still starting (MPI_Init): nothing to save, end it now
 
     previous = {}
@@ -314,6 +318,8 @@ def run_mpmd(cmd: list[str], stop_timeout_s: float, env_extra: dict | None = Non
         stream.close()
     except OSError:
         pass
+    if stream.failure:
+        tail.append(f"fsi: coupler: {stream.failure}")
     return proc.returncode, tail
 
 
@@ -357,8 +363,9 @@ def conclude_summary(results: Path, code: int, tail: list[str], interruption: In
         summary.update(status="interrupted", error=f"interrupted by {signame}", signal=signame)
     elif summary.get("status") in (None, "running"):
         summary["status"] = "failed"
-        summary["error"] = (f"MPI job ended with exit code {code} before the coupler finished: "
-                            f"{describe_abnormal_end(tail)}")
+        said = [line[len("fsi: coupler: "):] for line in tail if line.startswith("fsi: coupler: ")]
+        summary["error"] = said[-1] if said else (f"MPI job ended with exit code {code} before the coupler "
+                                                  f"finished: {describe_abnormal_end(tail)}")
     if summary["status"] != "completed":
         summary["steps"], summary["time_end"] = history_extent(results)
     if summary != before:

@@ -64,16 +64,25 @@ class ParticipantFailed(RuntimeError):
 
 
 def write_json_atomic(path: Path, data: dict) -> None:
+    """Write a JSON file by replacing it. On a full disk, where no new file fits, the existing file is
+    overwritten in place instead (a summary is small: it fits in the blocks the file already has)."""
+    import errno
+
     tmp = path.with_name(path.name + ".tmp")
+    text = json.dumps(data, indent=2) + "\n"
     try:
-        tmp.write_text(json.dumps(data, indent=2) + "\n")
+        tmp.write_text(text)
         os.replace(tmp, path)
-    except OSError:
+    except OSError as exc:
         try:
-            tmp.unlink(missing_ok=True)        # a full disk: no half-written file left behind
+            tmp.unlink(missing_ok=True)        # no half-written file left behind
         except OSError:
             pass
-        raise
+        if exc.errno not in (errno.ENOSPC, errno.EDQUOT) or not path.exists():
+            raise
+        with open(path, "r+") as f:
+            f.write(text)
+            f.truncate()
 
 
 class Postbox:
@@ -241,7 +250,10 @@ class Run:
         if echo:
             print(line, flush=True)
         if self.log_file is not None:
-            self.log_file.write(line + "\n")
+            try:
+                self.log_file.write(line + "\n")
+            except OSError as exc:
+                raise OSError(exc.errno, exc.strerror, str(self.results / "log.txt")) from None
 
     def summary(self, status: str, error: str | None) -> dict:
         coupling = self.case["coupling"]
@@ -317,7 +329,10 @@ class Run:
                 row[f"coupling/residuals/{name}"] = np.array(m.norm)
                 row[f"coupling/relative_residuals/{name}"] = np.array(min(m.relative, 1e300))
             row.update(records)
-            self.history.append(row)
+            try:
+                self.history.append(row)
+            except OSError as exc:           # h5py's errors do not name the file
+                raise OSError(exc.errno, exc.strerror or str(exc), str(self.results / "history.h5")) from None
             self.in_step = None
             self.steps_done, self.time_end = step, step * dt
             self.its_count += 1
