@@ -100,7 +100,9 @@ class StepSolver(abc.ABC):
     def checkpoint(self) -> dict[str, np.ndarray]:
         """The committed state (after `commit`) as plain arrays, for `checkpoints/` and `fsi run --restart`.
         A parallel solver returns this rank's part. Together with the case it must determine the rest of the
-        run exactly: a restarted run continues to the same result as the uninterrupted one."""
+        run exactly: a restarted run continues to the same result as the uninterrupted one. Called between
+        steps only: every `output.checkpoint_interval` steps, and, in runs with checkpoints, before every
+        `begin_step` (kept in memory for the final checkpoint of a run stopped by a signal mid-step)."""
         raise RestartUnsupported(f"{type(self).__name__} cannot write checkpoints")
 
     def restart(self, arrays: dict[str, np.ndarray]) -> None:
