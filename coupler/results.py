@@ -107,6 +107,12 @@ class RunLock:
         except (OSError, ValueError, AttributeError):
             return False
 
+    def unnamed(self) -> bool:
+        try:
+            return self.path.stat().st_size == 0
+        except OSError:
+            return False
+
     def acquire(self, case_name: str) -> "RunLock":
         try:
             fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)

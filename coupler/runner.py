@@ -565,7 +565,7 @@ def _own_folder(results: Path, case):
 
     holder = os.environ.get(folder.LOCK_ENV)
     lock = folder.RunLock(results)
-    if holder and holder.isdigit() and lock.held_by(int(holder)):
-        return None
+    if holder and holder.isdigit() and (lock.held_by(int(holder)) or lock.unnamed()):
+        return None           # `fsi run` holds it (unnamed: its note did not fit on a full disk)
     folder.make_folder(results)
     return lock.acquire(case["case"])
