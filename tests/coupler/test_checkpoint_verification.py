@@ -10,6 +10,7 @@ import h5py
 import numpy as np
 import pytest
 
+from tests.coupler.test_restart import datasets
 from tests.conftest import OSCILLATOR_CASE, run_fsi
 
 pytestmark = pytest.mark.mpi
@@ -25,11 +26,6 @@ def run(case, out, *sets, restart=None):
     return run_fsi(*args, cwd=out.parent, timeout=120)
 
 
-def datasets(path):
-    found = {}
-    with h5py.File(path, "r") as h:
-        h.visititems(lambda name, obj: found.__setitem__(name, obj[:]) if isinstance(obj, h5py.Dataset) else None)
-    return found
 
 
 @pytest.fixture(scope="module")

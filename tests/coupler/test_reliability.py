@@ -18,7 +18,8 @@ import pytest
 from coupler import checkpoints
 from coupler.case import load_case
 from coupler.results import LOCK_NAME, RunLock
-from tests.conftest import OSCILLATOR_CASE, PYTHON, REPO, clean_env, run_fsi
+from tests.coupler.test_restart import datasets
+from tests.conftest import OSCILLATOR_CASE, PYTHON, clean_env, run_fsi
 
 pytestmark = pytest.mark.mpi
 DT = 0.005
@@ -81,11 +82,6 @@ def history_rows(out) -> int:
         return min(h[name].shape[0] for name in ("time", "coupling/iterations", "probes/body/displacement"))
 
 
-def datasets(path):
-    found = {}
-    with h5py.File(path, "r") as h:
-        h.visititems(lambda name, obj: found.__setitem__(name, obj[:]) if isinstance(obj, h5py.Dataset) else None)
-    return found
 
 
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM, signal.SIGHUP], ids=lambda s: s.name)
