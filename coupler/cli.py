@@ -7,7 +7,8 @@
     fsi postprocess DIR [--compare DIR2]          FRF, identified frequencies and damping, plots
     fsi surface CASE -o FILE.stl                  the immersed surface generated from the structure
 
-Exit codes: 0 success, 2 invalid input (the message names file, line and key), 1 the run failed.
+Exit codes: 0 success, 2 invalid input (the message names file, line and key), 1 the run failed,
+128 + N `fsi run` stopped by signal N (SIGINT, SIGTERM, SIGHUP).
 """
 from __future__ import annotations
 
@@ -128,8 +129,12 @@ def cmd_run(args) -> int:
         interruption = launcher.Interruption()
         code, tail = launcher.run_mpmd(cmd, case["coupling"]["stop_timeout_s"], env, interruption)
         summary = launcher.conclude_summary(results, code, tail, interruption)
+        return _report_run(case, results, summary, code, interruption)   # the postprocess under the lock too
     finally:
         lock.release()
+
+
+def _report_run(case, results: Path, summary: dict, code: int, interruption) -> int:
     if summary["status"] == "interrupted":
         print(f"fsi: {case['case']} interrupted by {summary.get('signal', interruption.name)} after "
               f"{summary['steps']} steps (t = {summary['time_end']:.6g} s)"

@@ -340,7 +340,10 @@ def describe_abnormal_end(tail: list[str]) -> str:
     for line in tail:
         if re.search(r"exited on signal|killed|Segmentation|BAD TERMINATION|noticed that process", line):
             return line.strip()
-    return tail[-1].strip() if tail else "no output"
+    said = [line.strip() for line in tail if line.strip() and not line.startswith(PROGRESS_PREFIX)
+            and set(line.strip()) != {"-"}]
+    return said[-1] if said else ("no message from any process (was mpiexec or one of the processes "
+                                  "terminated from outside?)")
 
 
 def conclude_summary(results: Path, code: int, tail: list[str], interruption: Interruption | None = None) -> dict:
@@ -359,6 +362,9 @@ def conclude_summary(results: Path, code: int, tail: list[str], interruption: In
         summary = {}
     before = dict(summary)
     signame = interruption.name if interruption is not None else None
+    if signame is None:          # a signal to mpiexec or the coupler itself: the coupler said so
+        said = [line.rsplit(" ", 1)[-1] for line in tail if line.startswith("fsi: run interrupted: interrupted by ")]
+        signame = said[-1] if said and summary.get("status") in (None, "running") else None
     if signame and summary.get("status") != "interrupted":
         summary.update(status="interrupted", error=f"interrupted by {signame}", signal=signame)
     elif summary.get("status") in (None, "running"):

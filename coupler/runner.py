@@ -443,14 +443,21 @@ def _folder_id(path: Path):
         return None
 
 
+def _say(text: str) -> None:
+    """Print to stderr; our reader may be gone (`fsi` killed): that must not stop the failure path."""
+    try:
+        print(text, file=sys.stderr, flush=True)
+    except (OSError, ValueError):
+        pass
+
+
 def _quietly(action, *args, **kwargs):
     """Run a step of the failure path; a second failure (full disk, vanished folder) is printed, not raised."""
     try:
         action(*args, **kwargs)
         return True
     except Exception as exc:  # noqa: BLE001 - the failure path must never raise
-        print(f"fsi coupler: {getattr(action, '__name__', 'cleanup')}: {type(exc).__name__}: {exc}",
-              file=sys.stderr, flush=True)
+        _say(f"fsi coupler: {getattr(action, '__name__', 'cleanup')}: {type(exc).__name__}: {exc}")
         return False
 
 
@@ -520,17 +527,19 @@ def main(argv=None) -> int:
     if status == "completed" and STOP_SIGNAL[0] is not None:
         signame = signal.Signals(STOP_SIGNAL[0]).name          # arrived after the last step: it completed
     if status != "completed":
-        print(f"fsi: run {status}: {error}", file=sys.stderr, flush=True)
+        _say(f"fsi: run {status}: {error}")
         if run is not None:
             _quietly(run.log, f"run {status}: {error}")
         stop_timeout = case["coupling"]["stop_timeout_s"]
-        if interrupted_at is not None and run is not None:
-            _quietly(run.final_checkpoint, interrupted_at + FINAL_CHECKPOINT_BUDGET_S)
-            stop_timeout = max(0.2, min(stop_timeout, interrupted_at + STOP_BUDGET_S - time.monotonic()))
         if run is not None:
             if signame:
                 run.summary_extra["signal"] = signame
             _quietly(run.write_summary, status, error, code if status == "failed" else None)
+            if interrupted_at is not None:          # the summary first: a signal to mpiexec kills us soon
+                if run.case["output"]["checkpoint_interval"]:
+                    _quietly(run.final_checkpoint, interrupted_at + FINAL_CHECKPOINT_BUDGET_S)
+                    _quietly(run.write_summary, status, error)
+                stop_timeout = max(0.2, min(stop_timeout, interrupted_at + STOP_BUDGET_S - time.monotonic()))
         else:
             _quietly(write_json_atomic, results / "summary.json", {"case": case["case"], "status": status,
                                                                    "error": error, "steps": 0, "time_end": 0.0})
@@ -543,15 +552,14 @@ def main(argv=None) -> int:
         if run is not None:
             run.close()
         if not clean:
-            print("fsi: some processes did not stop in time; aborting the MPI job", file=sys.stderr, flush=True)
+            _say("fsi: some processes did not stop in time; aborting the MPI job")
             conn.world.Abort(code)
         return code
     try:
         run.write_summary(status, error)
         run.log(f"run completed: {run.steps_done} steps, wall time {time.monotonic() - run.t0:.2f} s")
     except OSError as exc:
-        print(f"fsi: run failed: coupler: cannot write the results: {exc.strerror or exc}", file=sys.stderr,
-              flush=True)
+        _say(f"fsi: run failed: coupler: cannot write the results: {exc.strerror or exc}")
         run.close()
         return EXIT_FAILED
     run.close()
