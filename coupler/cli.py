@@ -152,8 +152,14 @@ def _report_run(case, results: Path, summary: dict, code: int, interruption) -> 
         try:
             return cmd_postprocess(argparse.Namespace(results=str(results), compare=None))
         except OSError as exc:
-            print(f"fsi: {case['case']}: the run completed, the postprocess failed writing into {results}: "
-                  f"{exc.strerror or exc}", file=sys.stderr)
+            error = f"the postprocess failed writing into {results}: {exc.strerror or exc}"
+            print(f"fsi: {case['case']}: the run completed, {error}", file=sys.stderr)
+            from coupler.runner import write_json_atomic
+
+            try:
+                write_json_atomic(results / "summary.json", {**summary, "postprocess_error": error})
+            except OSError:
+                pass
             return EXIT_FAILED
     return EXIT_OK
 

@@ -19,7 +19,7 @@ from coupler import checkpoints
 from coupler.case import load_case
 from coupler.results import LOCK_NAME, RunLock
 from tests.coupler.test_restart import datasets
-from tests.conftest import OSCILLATOR_CASE, PYTHON, clean_env, run_fsi
+from tests.conftest import OSCILLATOR_CASE, PYTHON, REPO, clean_env, run_fsi
 
 pytestmark = pytest.mark.mpi
 DT = 0.005
@@ -163,6 +163,18 @@ def test_full_disk_fails_cleanly_and_keeps_history_and_checkpoint(write_case, tm
     assert 50 <= rows == summary["steps"]
     folder, state, _ = checkpoints.select(out, load_case(case, ["time.end=100"]))
     assert 0 < state["step"] <= rows and state["step"] % 50 == 0
+
+
+def test_full_disk_during_the_postprocess(tmp_path, tmpfs):
+    (tmpfs / "ballast").write_bytes(b"\0" * (3072 - 300) * 1024)     # the run fits, the plots do not
+    out = tmpfs / "results"
+    proc = run_fsi("run", REPO / "cases" / "verification" / "oscillator_added_mass.yaml", "--output", out,
+                   "--set", "time.end=1.0", "--set", "output.postprocess=true", cwd=tmp_path, timeout=120)
+    assert proc.returncode == 1 and "Traceback" not in proc.stderr, proc.stderr
+    assert "the run completed, the postprocess failed" in proc.stderr and "No space left on device" in proc.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "completed" and "No space left on device" in summary["postprocess_error"]
+    assert history_rows(out) == 200 and job_processes(out) == []
 
 
 def test_read_only_and_impossible_output_folders(write_case, tmp_path, tmpfs):
