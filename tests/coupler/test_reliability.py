@@ -177,19 +177,28 @@ def test_full_disk_during_the_postprocess(tmp_path, tmpfs):
     assert history_rows(out) == 200 and job_processes(out) == []
 
 
-def test_read_only_and_impossible_output_folders(write_case, tmp_path, tmpfs):
+def refused_output(case, tmp_path, output, message):
+    t0 = time.monotonic()
+    proc = run_fsi("run", case, "--output", output, cwd=tmp_path, timeout=30)
+    assert proc.returncode == 2 and message in proc.stderr and str(output) in proc.stderr, proc.stderr
+    assert "Traceback" not in proc.stderr and time.monotonic() - t0 < 10
+
+
+def test_impossible_output_paths(write_case, tmp_path):
+    case = write_case(OSCILLATOR_CASE)
+    (tmp_path / "a_file").write_text("not a folder\n")
+    for output, message in [(tmp_path / "a_file", "is a file"), (tmp_path / "a_file" / "sub", "Not a directory"),
+                            ("/proc/fsi-results", "cannot create the results folder")]:
+        refused_output(case, tmp_path, output, message)
+    assert (tmp_path / "a_file").read_text() == "not a folder\n"
+
+
+def test_read_only_output_folders(write_case, tmp_path, tmpfs):
     case = write_case(OSCILLATOR_CASE)
     (tmpfs / "existing").mkdir()
-    (tmp_path / "a_file").write_text("not a folder\n")
     subprocess.run(["mount", "-o", "remount,ro", str(tmpfs)], check=True)
-    for output, message in [(tmpfs / "existing", "Read-only file system"), (tmpfs / "new", "Read-only file system"),
-                            (tmp_path / "a_file", "is a file"), (tmp_path / "a_file" / "sub", "Not a directory"),
-                            ("/proc/fsi-results", "cannot create the results folder")]:
-        t0 = time.monotonic()
-        proc = run_fsi("run", case, "--output", output, cwd=tmp_path, timeout=30)
-        assert proc.returncode == 2 and message in proc.stderr and str(output) in proc.stderr, proc.stderr
-        assert "Traceback" not in proc.stderr and time.monotonic() - t0 < 10
-    assert (tmp_path / "a_file").read_text() == "not a folder\n"
+    for output in (tmpfs / "existing", tmpfs / "new"):
+        refused_output(case, tmp_path, output, "Read-only file system")
 
 
 def test_vanished_results_folder(write_case, tmp_path):
