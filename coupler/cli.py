@@ -201,8 +201,10 @@ def cmd_wet_modes(args) -> int:
     except FileNotFoundError as exc:
         print(f"fsi: {exc}", file=sys.stderr)
         return EXIT_FAILED
+    from coupler import results as folder
+
     cmd = launcher.mpiexec_command(case, case.path, output, args.overrides, mpi, coupler_args=["--wet-modes"])
-    output.mkdir(parents=True, exist_ok=True)
+    folder.make_folder(output)
     for name in ("wet_modes.json", "wet_modes.vtu", "wet_modes.png"):    # never leave a stale result
         (output / name).unlink(missing_ok=True)
     print(f"fsi: {case['case']}: wet modes with fluid {case['fluid']['solver']} "
