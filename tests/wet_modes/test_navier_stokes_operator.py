@@ -106,3 +106,27 @@ def test_cylinder_near_the_seabed_has_the_exact_potential_flow_added_mass():
     normal, _, _ = operator_added_mass(0.25, 16)
     assert normal == pytest.approx(exact_added_mass(0.25), rel=1e-2)
     assert dnv_added_mass(0.25) > 1.1 * exact_added_mass(0.25)
+
+
+@pytest.mark.parametrize("levels, bound", [(2, 0.03), (3, 0.01)])
+def test_sphere_has_the_potential_flow_added_mass(tmp_path, levels, bound):
+    """C_a = 1/2 in unbounded fluid (docs/references.md §7); the 8 D box with slip walls raises it by
+    O((D/L)^3), ~0.1 %. Base D/h = 2 plus 2 or 3 levels (D/h = 8, 16 at the sphere). Measured: 0.5123
+    (+2.5 %) and 0.5005 (+0.11 %); the bounds are 3 % and 1 %."""
+    from coupler.case import load_case
+    from coupler.registry import solver_factory
+    from coupler.solver_api import SolverContext
+    from sphere_case import sphere_case
+
+    D = 0.1
+    case = load_case(sphere_case(tmp_path, D, levels))
+    context = SolverContext(case.data, case.dir, None)
+    structure = solver_factory("structure", "prescribed")(context)
+    fluid = solver_factory("fluid", "navier_stokes")(context)
+    fluid.initialize(structure.interface(), structure.initial_kinematics())
+    a = np.zeros((1, structure.interface().n_nodes, 6))
+    a[0, :, 0] = 1.0
+    loads = fluid.added_mass_loads(a)
+    c_a = -loads[0, :, 0].sum() / (1000.0 * np.pi * D**3 / 6)
+    assert c_a == pytest.approx(0.5, rel=bound), c_a
+    assert abs(loads[0, :, 1].sum()) < 1e-3 * abs(loads[0, :, 0].sum())
