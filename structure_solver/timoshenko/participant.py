@@ -88,6 +88,10 @@ class TimoshenkoStructure(StructureSolver):
         u = self.state.u.reshape(-1, 6)
         rows = {f"probes/{name}/displacement": u[node, :3].copy() for name, node in self.beam.probes.items()}
         rows.update({f"loads/{name}": f.copy() for name, f in self._step_loads[1].items()})
+        if self._steps == 1:             # written once: the state the probe displacements include
+            u0 = self.beam.static_displacement.reshape(-1, 6)
+            rows.update({f"static/probes/{name}/displacement": u0[node, :3].copy()
+                         for name, node in self.beam.probes.items()})
         rows["structure/energy"] = np.array(self.beam.energy(self.state.u, self.state.v))
         if (self.fields_interval > 0 and self._steps % self.fields_interval == 0 and self.context.rank == 0
                 and self.results_dir is not None):

@@ -1,0 +1,70 @@
+"""history.h5 is read by other processes (h5py with its default file locking, h5dump) while a real
+`fsi run` writes it, and it describes itself: units on every dataset, integer counts, boolean flags, the
+static state and the displacement's reference."""
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import time
+
+import h5py
+import numpy as np
+import pytest
+
+from coupler.history import layout
+from tests.conftest import PYTHON, REPO, clean_env
+
+pytestmark = pytest.mark.mpi
+CASE = REPO / "cases" / "verification" / "cantilever_strip_theory.yaml"
+
+
+def test_history_is_read_while_the_run_writes_it(tmp_path):
+    out = tmp_path / "results"
+    # gravity on: the probe's total displacement then includes a static sag, stored under /static
+    cmd = [PYTHON, "-m", "coupler.cli", "run", str(CASE), "--output", str(out), "--set", "time.end=1.5",
+           "--set", "output.postprocess=false", "--set", "structure.gravity=[0.0, -9.81, 0.0]"]
+    run = subprocess.Popen(cmd, cwd=tmp_path, env=clean_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                           text=True)
+    rows_seen, failed_opens, dumped = [], 0, None
+    history = out / "history.h5"
+    while run.poll() is None:
+        time.sleep(0.1)
+        if not history.exists():
+            continue
+        try:
+            with h5py.File(history, "r") as h:          # h5py's defaults: file locking on, no SWMR
+                if "time" not in h:
+                    continue
+                t = h["time"][:]
+                rows_seen.append(t.size)
+                assert np.all(np.diff(t) > 0)
+        except OSError:                                 # an open that met the step's flush: try again
+            failed_opens += 1
+            continue
+        if dumped is None and t.size > 0 and shutil.which("h5dump"):
+            dumped = subprocess.run(["h5dump", "-H", str(history)], capture_output=True, text=True)
+    stdout, stderr = run.communicate()
+    assert run.returncode == 0, stderr
+    live = [n for n in rows_seen if 0 < n < 300]
+    assert len(set(live)) >= 3 and live == sorted(live), rows_seen     # it grew while we watched
+    assert failed_opens <= len(rows_seen) // 10, (failed_opens, len(rows_seen))
+    assert dumped is not None and dumped.returncode == 0, dumped and dumped.stderr
+    assert 'DATASET "time"' in dumped.stdout
+
+    with h5py.File(history, "r") as h:
+        names = []
+        h.visititems(lambda name, obj: names.append(name) if isinstance(obj, h5py.Dataset) else None)
+        for name in names:
+            assert h[name].attrs["units"] != "unknown" and h[name].attrs["units"] == layout(name)[0], name
+            assert h[name].attrs["description"], name
+        assert h["time"].attrs["units"] == "s" and h["probes/tip/displacement"].attrs["units"] == "m"
+        assert h["loads/pluck"].attrs["units"] == "N" and h["coupling/residuals/force"].attrs["units"] == "N"
+        assert h["coupling/iterations"].dtype.kind == "i" and h["coupling/converged"].dtype == np.bool_
+        assert h["coupling/iterations"].shape == (300,) and h["coupling/converged"][:].all()
+        static = h["static/probes/tip/displacement"][:]
+        assert h["probes/tip/displacement"].attrs["static_state"] == "/static/probes/tip/displacement"
+        u = h["probes/tip/displacement"][:]
+    # the static sag dominates the total displacement: the motion oscillates about it
+    assert static[1] < -1e-3 and abs(u[:, 1].mean() - static[1]) < 0.05 * abs(static[1])
+    assert json.loads((out / "summary.json").read_text())["status"] == "completed"
