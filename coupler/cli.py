@@ -20,6 +20,45 @@ from pathlib import Path
 from coupler.case import CaseError, load_case
 
 EXIT_OK, EXIT_FAILED, EXIT_INPUT = 0, 1, 2
+EXIT_CODES = ("exit codes: 0 success, 2 invalid input (the message names file, line and key; no output is "
+              "written), 1 the run failed (the message names the process and the reason)")
+EXAMPLES = {
+    "run": "fsi run cases/spool_pluck.yaml --set time.end=2.0 --output results/short",
+    "validate": "fsi validate cases/spool_pluck.yaml --set coupling.max_iterations=30",
+    "launch": "fsi launch cases/spool_pluck_navier_stokes.yaml --output /scratch/spool",
+    "modes": "fsi modes cases/spool_pluck.yaml --output results/modes",
+    "postprocess": "fsi postprocess results/spool_pluck --compare results/spool_pluck_strip",
+    "surface": "fsi surface cases/spool_pluck_navier_stokes.yaml -o spool.stl",
+}
+
+
+class UsageError(Exception):
+    """A user's mistake found by a command (exit 2 with the message, no traceback)."""
+
+
+def version() -> str:
+    from importlib.metadata import PackageNotFoundError, version as package_version
+
+    try:
+        return package_version("fsi-cosim")
+    except PackageNotFoundError:
+        return "unknown (not installed: run `make bootstrap`)"
+
+
+def _epilog(command: str | None) -> str:
+    example = f"example:\n  {EXAMPLES[command]}\n\n" if command else \
+        "examples:\n" + "".join(f"  {e}\n" for e in EXAMPLES.values()) + "\n"
+    return example + EXIT_CODES
+
+
+def _positive(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a positive number")
+    return value
 
 
 def _case_arguments(p, output=True):
@@ -32,7 +71,9 @@ def _case_arguments(p, output=True):
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="fsi", description="fsi-cosim: partitioned fluid-structure "
-                                     "co-simulation (coupler + fluid + structure processes over MPI)")
+                                     "co-simulation (coupler + fluid + structure processes over MPI)",
+                                     epilog=_epilog(None), formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--version", action="version", version=f"fsi (fsi-cosim) {version()}")
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("run", help="run the coupled case (MPMD)")
     _case_arguments(p)
@@ -45,14 +86,16 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("postprocess", help="pluck-test analysis of a results folder")
     p.add_argument("results", help="results folder of a run")
     p.add_argument("--compare", help="results folder of a second run (e.g. strip theory) for the table")
-    p.add_argument("--band", type=float, metavar="HZ", help="analyse modes below this frequency only [Hz]")
+    p.add_argument("--band", type=_positive, metavar="HZ", help="analyse modes below this frequency only [Hz]")
     p.add_argument("--method", choices=["era", "lsce"], default="era",
                    help="candidate pole finder before the maximum-likelihood fit (default era)")
     p = sub.add_parser("surface", help="write the immersed surface generated from the structure as STL")
     _case_arguments(p, output=False)
     p.add_argument("-o", "--output", required=True, help="STL file to write")
-    p.add_argument("--spacing", type=float, help="grid spacing h [m] the surface is made for (default: the "
+    p.add_argument("--spacing", type=_positive, help="grid spacing h [m] the surface is made for (default: the "
                    "fluid's finest level, or min(outer diameter)/16 without a fluid grid)")
+    for name, p in sub.choices.items():      # every command's --help ends with an example and the exit codes
+        p.epilog, p.formatter_class = _epilog(name), argparse.RawDescriptionHelpFormatter
     return parser
 
 
@@ -162,9 +205,13 @@ def cmd_postprocess(args) -> int:
         print(f"fsi: invalid input: --compare {args.compare}: no history.h5 there", file=sys.stderr)
         return EXIT_INPUT
     import postprocess
+    from postprocess.records import NothingToAnalyse
 
-    out = postprocess.run(results, compare=Path(args.compare) if args.compare else None,
-                          method=getattr(args, "method", "era"), band_hz=getattr(args, "band", None))
+    try:
+        out = postprocess.run(results, compare=Path(args.compare) if args.compare else None,
+                              method=getattr(args, "method", "era"), band_hz=getattr(args, "band", None))
+    except NothingToAnalyse as exc:
+        raise UsageError(f"{exc}: `fsi postprocess` analyses probe displacements (a pluck test)") from None
     table = out.get("table") if isinstance(out, dict) else None
     if table:
         print(table)
@@ -178,6 +225,8 @@ def cmd_surface(args) -> int:
     from fluid_solver.immersed_boundary.stl import write_stl
 
     case = load_case(args.case, args.overrides)
+    if not Path(args.output).resolve().parent.is_dir():
+        raise UsageError(f"-o {args.output}: no folder {Path(args.output).parent} to write it in")
     # results_dir None: the structure is built as a library only for its interface and writes nothing
     context = SolverContext(case.data, case.dir, None)
     structure = registry.solver_factory("structure", case["structure"]["solver"])(context)
@@ -200,8 +249,10 @@ def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return COMMANDS[args.command](args)
-    except CaseError as exc:
+    except (CaseError, UsageError) as exc:
         return _input_error(exc)
+    except OSError as exc:             # a path the user gave that cannot be read or written
+        return _input_error(f"{exc.filename or ''}: {exc.strerror or exc}" if exc.filename else exc)
     except KeyboardInterrupt:
         print("fsi: interrupted", file=sys.stderr)
         return EXIT_FAILED

@@ -40,6 +40,10 @@ class PluckRecord:
         return str(self.case.get("case", self.folder.name))
 
 
+class NothingToAnalyse(ValueError):
+    """A results folder without probe displacements (e.g. a flow-only run)."""
+
+
 def read_results(folder) -> PluckRecord:
     """Load history.h5 (required), case.yaml, summary.json and modes.json (optional) from `folder`."""
     import h5py
@@ -65,7 +69,7 @@ def read_results(folder) -> PluckRecord:
     # a crashed run may leave datasets one row apart (the step in progress): keep the common rows
     rows = min([n] + [v.shape[0] for v in probes.values()] + [v.shape[0] for v in loads.values()])
     if not probes:
-        raise ValueError(f"{history}: no /probes/<name>/displacement datasets")
+        raise NothingToAnalyse(f"{history}: no /probes/<name>/displacement datasets")
     # a failed run (NaN in a process) may end with non-finite rows: analyse what came before
     finite = np.isfinite(time_s[:rows])
     for v in list(probes.values()) + list(loads.values()):
