@@ -8,7 +8,8 @@ STAMP=$VENV/.bootstrap-stamp
 # Debian packages the project needs (the same names on Debian 12 and 13).
 PACKAGES=(python3 python3-venv python3-pip python3-setuptools python3-numpy python3-scipy python3-petsc4py
           python3-mpi4py python3-h5py python3-meshio python3-yaml python3-jsonschema python3-matplotlib
-          python3-pytest openmpi-bin)
+          python3-pytest openmpi-bin
+          python3-paraview hdf5-tools)   # the tests open the outputs with ParaView's readers and h5dump
 
 want_stamp=$(cat pyproject.toml tools/bootstrap.sh | sha256sum | cut -c1-16)
 if [[ -f $STAMP && "$(cat "$STAMP")" == "$want_stamp" && -x $VENV/bin/fsi ]]; then
