@@ -1,16 +1,24 @@
 """PETSc on the fluid communicator and Krylov solvers configured from the case file.
 
 `linear_solvers: {pressure: "-ksp_type cg -pc_type hypre ...", velocity: "..."}` is turned into PETSc
-options under a per-solver prefix (e.g. ``ns1_pressure_``), so every ``-ksp_*``/``-pc_*`` option works and
-two solver instances in one process do not see each other's options. The operator is set once; PETSc
-then reuses the preconditioner (AMG hierarchy) on every later solve until the matrix changes.
+options under the solver's prefix, ``fluid_pressure_`` or ``fluid_velocity_`` (the three velocity
+components share one), so every ``-ksp_*``/``-pc_*`` option works, including those PETSc reads at each
+solve (``-ksp_converged_reason``, ``-ksp_view``): a solver's options are in PETSc's database only while its
+KSP is configured or solves, so two solver instances in one process do not see each other's options.
+
+Precedence: defaults < the case's strings < ``PETSC_OPTIONS`` (and ``~/.petscrc``), where an unprefixed
+``-ksp_*``/``-pc_*``/``-mg_*`` option applies to every fluid solver and a prefixed one
+(``-fluid_pressure_ksp_monitor``) to that solver. ``-log_view`` (a global option) also works in the case's
+strings. The operator is set once; PETSc then reuses the preconditioner (AMG hierarchy) on every later solve
+until the matrix changes.
 """
 from __future__ import annotations
 
-import itertools
 import logging
+import os
 import shlex
 import time
+from contextlib import contextmanager
 
 log = logging.getLogger(__name__)
 
@@ -24,7 +32,17 @@ DEFAULT_OPTIONS = {
     "velocity": "-ksp_type cg -pc_type jacobi -ksp_rtol 1e-10 -ksp_atol 1e-12",
 }
 
-_instances = itertools.count(1)
+#: option-name prefixes that PETSC_OPTIONS gives to every fluid solver when written without a solver prefix
+SOLVER_OPTION_PREFIXES = ("ksp_", "pc_", "mg_")
+#: options of the whole PETSc run that the case's strings may hold (inserted without prefix)
+GLOBAL_OPTIONS = ("log_view",)
+
+
+def environment_options() -> dict:
+    """The unprefixed solver options of PETSC_OPTIONS (PETSc itself keeps them unprefixed in its database,
+    where a prefixed KSP never looks)."""
+    return {k: v for k, v in parse_options(os.environ.get("PETSC_OPTIONS", ""))
+            if k.startswith(SOLVER_OPTION_PREFIXES)}
 
 
 def init_petsc(comm=None):
@@ -72,10 +90,19 @@ class KrylovSolver:
         operators need GMRES); the case's `options` override either."""
         self.PETSc = PETSc
         self.name = name
-        self.prefix = f"ns{next(_instances)}_{name}_"
-        # defaults first, case options override; kept until set_operator has configured the KSP
+        self.prefix = f"fluid_{name}_"
+        # defaults first, the case's options, then PETSC_OPTIONS' unprefixed ones (module docstring)
         base = DEFAULT_OPTIONS.get(name, "") if defaults is None else defaults
         self.options = dict(parse_options(base) + parse_options(options or ""))
+        self.options.update(environment_options())
+        global_options = {k: self.options.pop(k) for k in GLOBAL_OPTIONS if k in self.options}
+        if global_options:
+            database = PETSc.Options()
+            for key, val in global_options.items():
+                if not database.hasName(key):
+                    database.setValue(key, val)
+            if "log_view" in global_options:
+                PETSc.Log.begin()          # PetscFinalize prints the log when -log_view is in the database
         self.ksp = PETSc.KSP().create(comm=comm)
         self.ksp.setOptionsPrefix(self.prefix)
         self.nullspace = PETSc.NullSpace().create(constant=True, comm=comm) if nullspace else None
@@ -121,16 +148,23 @@ class KrylovSolver:
                         "mg_coarse_redundant_pc_type": "svd" if self.nullspace is not None else "lu"}
             for key, val in defaults.items():
                 self.options.setdefault(key, val)
-        # PETSc's options database holds at most 512 entries: insert this solver's options only while
-        # the KSP and its preconditioner (incl. multigrid levels) read them, then remove them again
-        opts = self.PETSc.Options()
-        for key, val in self.options.items():
-            opts.setValue(self.prefix + key, val)
-        try:
+        with self._options_in_database():
             self.ksp.setFromOptions()
             self.ksp.setUp()
+
+    @contextmanager
+    def _options_in_database(self):
+        """PETSc's options database holds at most 512 entries: insert this solver's options only while the
+        KSP and its preconditioner (incl. multigrid levels) read them, then remove them again. Options
+        already in the database under this prefix (PETSC_OPTIONS) win and stay."""
+        opts = self.PETSc.Options()
+        inserted = [key for key in self.options if not opts.hasName(self.prefix + key)]
+        for key in inserted:
+            opts.setValue(self.prefix + key, self.options[key])
+        try:
+            yield
         finally:
-            for key in self.options:
+            for key in inserted:
                 opts.delValue(self.prefix + key)
 
     def solve(self, rhs, x, warm_start=False) -> int:
@@ -149,7 +183,8 @@ class KrylovSolver:
         self.warm_started = bool(warm_start)
         self.ksp.setInitialGuessNonzero(bool(warm_start))
         t0 = time.perf_counter()
-        self.ksp.solve(rhs, x)
+        with self._options_in_database():          # -ksp_converged_reason, -ksp_view are read here
+            self.ksp.solve(rhs, x)
         self.time_s += time.perf_counter() - t0
         reason = self.ksp.getConvergedReason()
         self.iterations = self.ksp.getIterationNumber()
