@@ -160,6 +160,7 @@ def cmd_run(args) -> int:
           f"({mpi.flavour}), results in {results}", flush=True)
     code, tail = launcher.run_mpmd(cmd, case["coupling"]["stop_timeout_s"], env)
     launcher.ensure_run_ended_cleanly(results, code, tail)
+    write_convergence_plot(results)
     summary_path = results / "summary.json"
     summary = json.loads(summary_path.read_text()) if summary_path.exists() else {}
     if summary.get("status") != "completed":
@@ -177,6 +178,18 @@ def cmd_run(args) -> int:
     if case["output"]["postprocess"]:
         return cmd_postprocess(argparse.Namespace(results=str(results), compare=None))
     return EXIT_OK
+
+
+def write_convergence_plot(results: Path) -> None:
+    """convergence.png with the results (also of a failed run: its history keeps the completed steps)."""
+    if not (results / "history.h5").is_file():
+        return
+    from postprocess.plots import plot_convergence
+
+    try:
+        plot_convergence(results)
+    except (OSError, KeyError, ValueError) as exc:          # a plot must not turn a run into a failure
+        print(f"fsi: warning: {results / 'convergence.png'} not written: {exc}", file=sys.stderr)
 
 
 def cmd_modes(args) -> int:

@@ -1,6 +1,9 @@
 """frf.png (FRF magnitude per displacement direction, identified modes labelled, like the seed's Figure 6)
-and displacement.png (probe displacement over time, dimensionless by the outer diameter)."""
+and displacement.png (probe displacement over time, dimensionless by the outer diameter); convergence.png
+(coupling iterations and residuals per step, written by `fsi run` with the results)."""
 from __future__ import annotations
+
+from pathlib import Path
 
 import numpy as np
 
@@ -54,6 +57,16 @@ def _label_modes(ax, modes, ymax):
         last_f = f
 
 
+def _mark_identified(ax, frequency, magnitude, ident, color):
+    """A marker on the curve (frequency, magnitude) at every mode the probe's identification found:
+    every identified peak is marked, also those below the FFT peak picker's threshold."""
+    if ident is None or not ident.modes:
+        return
+    f = np.array([m.frequency_hz for m in ident.modes])
+    f = f[(f >= frequency[0]) & (f <= frequency[-1])]
+    ax.plot(f, np.interp(f, frequency, magnitude), "o", mfc="none", mec=color, ms=7, mew=1.2)
+
+
 def plot_frf(analysis: Analysis, path):
     plt = _pyplot()
     directions = directions_with_motion(analysis) or list(DIRECTIONS)
@@ -71,11 +84,12 @@ def plot_frf(analysis: Analysis, path):
                     bin_hz = frf.frequency_hz[1]
                     line, = ax.semilogy(frf.frequency_hz[sel], mag, ".-", ms=3, lw=0.8,
                                         label=f"{name}: H1 u_{direction}/F_{frf.load_direction} ({frf.load}), "
-                                              f"FFT bins {bin_hz:.3g} Hz, ▼ FFT peaks")
+                                              f"FFT bins {bin_hz:.3g} Hz, ▼ FFT peaks, ○ identified modes")
                     peaks = np.isin(frf.frequency_hz, frf.fft_peaks_hz)
                     ax.plot(frf.frequency_hz[peaks], np.abs(frf.h1_m_per_n[peaks]) * 1.5, "v",
                             color=line.get_color(), ms=5)
                     ymax = max(ymax, np.nanmax(mag))
+                    _mark_identified(ax, frf.frequency_hz[sel], mag, ident, line.get_color())
                     if ident is not None and ident.modes:
                         fine = np.linspace(band / 2000, band, 2000)
                         poles, amps = _mode_poles(ident, direction)
@@ -93,7 +107,9 @@ def plot_frf(analysis: Analysis, path):
                                           - probe.displacement_m[:, DIRECTIONS.index(direction)].mean(), nfft)) * analysis.dt_s
                 freq = np.fft.rfftfreq(nfft, analysis.dt_s)
                 sel = (freq > 0) & (freq <= band)
-                ax.semilogy(freq[sel], spec[sel], "-", lw=1.0, label=f"{name}: |U_{direction}(f)|")
+                line, = ax.semilogy(freq[sel], spec[sel], "-", lw=1.0,
+                                    label=f"{name}: |U_{direction}(f)|, ○ identified modes")
+                _mark_identified(ax, freq[sel], spec[sel], probe.identification, line.get_color())
                 ymax = max(ymax, spec[sel].max())
                 ax.set_ylabel(f"|U_{direction}(f)| [m s]")
         ax.set_xlim(0, band)
@@ -148,3 +164,69 @@ def plot_displacement(analysis: Analysis, path):
     fig.tight_layout(rect=(0, 0, 1, 0.94))
     fig.savefig(path, dpi=130)
     plt.close(fig)
+
+
+def plot_convergence(folder, path=None):
+    """convergence.png of a results folder: the coupling iterations of every step (steps that did not
+    converge marked) and, per convergence measure, its residual after the step's last iteration: relative
+    (|difference| / |new value|, with the case's limit) and absolute (SI units). Returns the path written."""
+    import h5py
+    import yaml
+
+    folder = Path(folder)
+    path = Path(path) if path is not None else folder / "convergence.png"
+    with h5py.File(folder / "history.h5", "r") as h:
+        t = h["time"][:]
+        n = t.size
+        iterations = h["coupling/iterations"][:n]
+        converged = h["coupling/converged"][:n].astype(bool) if "coupling/converged" in h else np.ones(n, bool)
+        relative = {k: v[:n] for k, v in h["coupling/relative_residuals"].items()} if "coupling/relative_residuals" in h else {}
+        absolute = {k: (v[:n], v.attrs.get("units", "")) for k, v in h["coupling/residuals"].items()} \
+            if "coupling/residuals" in h else {}
+    case = yaml.safe_load((folder / "case.yaml").read_text()) if (folder / "case.yaml").is_file() else {}
+    coupling = (case or {}).get("coupling", {})
+    limits = {m["data"]: m for m in coupling.get("convergence", []) or []}
+    plt = _pyplot()
+    panels = 1 + bool(relative) + bool(absolute)
+    fig, axes = plt.subplots(panels, 1, figsize=(9, 2.6 * panels + 0.6), sharex=True, squeeze=False)
+    axes = axes[:, 0]
+    steps = np.arange(1, n + 1)
+    ax = axes[0]
+    ax.step(steps, iterations, where="mid", lw=1.0, color="C0", label="iterations")
+    if (~converged).any():
+        ax.plot(steps[~converged], iterations[~converged], "x", color="C3", ms=6,
+                label=f"not converged ({int((~converged).sum())} steps, accepted)")
+    ax.set_ylabel("coupling iterations")
+    ax.set_ylim(bottom=0)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8, loc="upper right")
+    tiny = np.finfo(float).tiny
+    for k, (name, values) in enumerate(relative.items()):
+        line, = axes[1].semilogy(steps, np.maximum(values, tiny), lw=0.9, label=name)
+        limit = limits.get(name, {}).get("relative")
+        if limit is not None:
+            axes[1].axhline(limit, color=line.get_color(), ls="--", lw=0.8, label=f"{name}: relative limit {limit:g}")
+    if relative:
+        axes[1].set_ylabel("relative residual [-]")
+        axes[1].grid(True, which="both", alpha=0.3)
+        axes[1].legend(fontsize=7, loc="upper right", ncol=2)
+    if absolute:
+        ax = axes[-1]
+        for name, (values, units) in absolute.items():
+            line, = ax.semilogy(steps, np.maximum(values, tiny), lw=0.9, label=f"{name} [{units}]")
+            limit = limits.get(name, {}).get("absolute")
+            if limit is not None:
+                ax.axhline(limit, color=line.get_color(), ls=":", lw=0.8, label=f"{name}: absolute limit {limit:g}")
+        ax.set_ylabel("absolute residual [SI]")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=7, loc="upper right", ncol=2)
+    dt = float(t[1] - t[0]) if n > 1 else float(t[0]) if n else 0.0
+    axes[-1].set_xlabel(f"time step (dt = {dt:g} s; t = {t[-1]:g} s at step {n})" if n else "time step")
+    scheme = f"{coupling.get('scheme', '?')}/{(coupling.get('acceleration') or {}).get('method', '-')}"
+    fig.suptitle(f"{case.get('case', folder.name) if case else folder.name}: coupling per step ({scheme}); "
+                 f"mean {iterations.mean() if n else 0:.2f}, max {iterations.max() if n else 0} iterations\n"
+                 "residuals after the step's last iteration", fontsize=9)
+    fig.tight_layout(rect=(0, 0, 1, 0.93))
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
