@@ -138,6 +138,18 @@ class RemoteSolver:
         return self._reply("finished").header.get("summary", {})
 
 
+def history_row(step: int, dt: float, result, names, records: dict) -> dict:
+    """The history.h5 row of a committed step: the coupler's own columns plus the solvers' `records`."""
+    row = {"time": np.array(step * dt), "coupling/iterations": np.array(result.iterations),
+           "coupling/converged": np.array(result.converged),
+           "interface/force_total": result.loads[:, 0:3].sum(axis=0) if len(result.loads) else np.zeros(3)}
+    for name, m in zip(names, result.measures):
+        row[f"coupling/residuals/{name}"] = np.array(m.norm)
+        row[f"coupling/relative_residuals/{name}"] = np.array(min(m.relative, 1e300))
+    row.update(records)
+    return row
+
+
 class Run:
     def __init__(self, case, results: Path, conn: protocol.Connection, restart: tuple | None = None):
         """restart: (checkpoint folder, coupler state) to continue from, or None."""
@@ -219,14 +231,7 @@ class Run:
             records = {}
             records.update(fluid.commit())
             records.update(structure.commit())
-            row = {"time": np.array(step * dt), "coupling/iterations": np.array(result.iterations),
-                   "coupling/converged": np.array(float(result.converged)),
-                   "interface/force_total": result.loads[:, 0:3].sum(axis=0) if len(result.loads) else np.zeros(3)}
-            for name, m in zip(names, result.measures):
-                row[f"coupling/residuals/{name}"] = np.array(m.norm)
-                row[f"coupling/relative_residuals/{name}"] = np.array(min(m.relative, 1e300))
-            row.update(records)
-            self.history.append(row)
+            self.history.append(history_row(step, dt, result, names, records))
             self.steps_done, self.time_end = step, step * dt
             self.iterations.append(result.iterations)
             if not result.converged:

@@ -53,7 +53,11 @@ def read_results(folder) -> PluckRecord:
     history = folder / "history.h5"
     if not history.is_file():
         raise FileNotFoundError(f"{history}: no history.h5 in the results folder")
-    with h5py.File(history, "r") as h5:
+    try:
+        h5 = h5py.File(history, "r")
+    except OSError as exc:                       # not an HDF5 file, or damaged
+        raise OSError(None, f"cannot be read as HDF5 ({exc})", str(history)) from None
+    with h5:
         if "time" not in h5:
             raise ValueError(f"{history}: no /time dataset")
         time_s = np.asarray(h5["time"][...], dtype=float).ravel()

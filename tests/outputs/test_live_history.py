@@ -68,3 +68,4 @@ def test_history_is_read_while_the_run_writes_it(tmp_path):
     # the static sag dominates the total displacement: the motion oscillates about it
     assert static[1] < -1e-3 and abs(u[:, 1].mean() - static[1]) < 0.05 * abs(static[1])
     assert json.loads((out / "summary.json").read_text())["status"] == "completed"
+    assert (out / "convergence.png").stat().st_size > 0           # written with the results
