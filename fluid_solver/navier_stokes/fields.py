@@ -45,7 +45,7 @@ class FieldWriter:
         uc = cell_velocity(faces)
         vort = vorticity_magnitude(uc, self.dx)
         name = f"step_{step:08d}"
-        with h5py.File(self.h5_path, "a") as f:
+        with h5py.File(self.h5_path, "a", locking=False) as f:     # a reader (ParaView) may hold it open
             if name in f:
                 del f[name]
             g = f.create_group(name)

@@ -69,3 +69,22 @@ def test_history_is_read_while_the_run_writes_it(tmp_path):
     assert static[1] < -1e-3 and abs(u[:, 1].mean() - static[1]) < 0.05 * abs(static[1])
     assert json.loads((out / "summary.json").read_text())["status"] == "completed"
     assert (out / "convergence.png").stat().st_size > 0           # written with the results
+
+
+def test_fluid_fields_are_written_while_a_reader_holds_them_open(tmp_path):
+    from fluid_solver.navier_stokes.fields import FieldWriter
+
+    writer = FieldWriter(tmp_path, [0, 0, 0], [1.0, 1.0, 1.0], (2, 2, 1))
+    faces = (np.ones((3, 2, 1)), np.zeros((2, 3, 1)), np.zeros((2, 2, 2)))
+    writer.write(0.0, 0, faces, np.zeros((2, 2, 1)))
+    # another process holds the file open (h5py's defaults, file locking on), as ParaView showing it does
+    holder = subprocess.Popen([PYTHON, "-c", "import sys, h5py; f = h5py.File(sys.argv[1], 'r'); "
+                               "print(list(f), flush=True); sys.stdin.read()", str(tmp_path / "fields.h5")],
+                              stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=clean_env())
+    try:
+        assert holder.stdout.readline().strip() == "['step_00000000']"
+        writer.write(0.5, 1, faces, np.ones((2, 2, 1)))
+    finally:
+        holder.communicate("", timeout=30)
+    with h5py.File(tmp_path / "fields.h5", "r") as f:
+        assert sorted(f) == ["step_00000000", "step_00000001"] and f["step_00000001/pressure"][...].min() == 1.0
