@@ -109,8 +109,13 @@ def test_commit_rows_and_impulse(spool_case):
             solver.begin_step(step * dt, dt)
             kin = solver.solve(zero)
             rows.append(solver.commit())
-        assert set(rows[0]) == {"probes/probe/displacement", "loads/pluck", "structure/energy"}
         probe = solver.beam.probes["probe"]
+        # the first commit also gives the static state the total displacement includes, once
+        assert set(rows[0]) == {"probes/probe/displacement", "loads/pluck", "structure/energy",
+                                "static/probes/probe/displacement"}
+        assert all(set(r) == set(rows[0]) - {"static/probes/probe/displacement"} for r in rows[1:])
+        np.testing.assert_array_equal(rows[0]["static/probes/probe/displacement"],
+                                      solver.beam.static_displacement.reshape(-1, 6)[probe, :3])
         np.testing.assert_array_equal(rows[-1]["probes/probe/displacement"], kin[probe, :3])
         impulse = sum(r["loads/pluck"] for r in rows) * dt
         np.testing.assert_allclose(impulse, 1e3 * (duration or dt), rtol=1e-12)
