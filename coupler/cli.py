@@ -133,6 +133,18 @@ def cmd_launch(args) -> int:
     return EXIT_OK
 
 
+def write_convergence_plot(results: Path) -> None:
+    """convergence.png with the results (also of a failed run: its history keeps the completed steps)."""
+    if not (results / "history.h5").is_file():
+        return
+    from postprocess.plots import plot_convergence
+
+    try:
+        plot_convergence(results)
+    except (OSError, KeyError, ValueError) as exc:          # a plot must not turn a run into a failure
+        print(f"fsi: warning: {results / 'convergence.png'} not written: {exc}", file=sys.stderr)
+
+
 def cmd_run(args) -> int:
     from coupler import launcher
 
@@ -178,18 +190,6 @@ def cmd_run(args) -> int:
     if case["output"]["postprocess"]:
         return cmd_postprocess(argparse.Namespace(results=str(results), compare=None))
     return EXIT_OK
-
-
-def write_convergence_plot(results: Path) -> None:
-    """convergence.png with the results (also of a failed run: its history keeps the completed steps)."""
-    if not (results / "history.h5").is_file():
-        return
-    from postprocess.plots import plot_convergence
-
-    try:
-        plot_convergence(results)
-    except (OSError, KeyError, ValueError) as exc:          # a plot must not turn a run into a failure
-        print(f"fsi: warning: {results / 'convergence.png'} not written: {exc}", file=sys.stderr)
 
 
 def cmd_modes(args) -> int:

@@ -9,6 +9,11 @@ the steps flushed before it. An open that coincides with a flush can fail ("trun
 Self-describing: every dataset has a `units` attribute (SI, "1" for dimensionless) and a `description`;
 counts are integers and flags booleans. Keys under `static/` are written once, not per step (the
 structure's static state, e.g. `static/probes/<name>/displacement`). See docs/CONVENTIONS.md.
+
+`history.csv` beside it holds the same per-step rows for tools without an HDF5 table reader (ParaView's
+CSV reader, spreadsheets): a header of `path [units]` (vector components as `path_x`, `path_y`, `path_z`;
+`time` first, then the paths in alphabetical order) and one line per step, appended and flushed with the
+HDF5 row.
 """
 from __future__ import annotations
 
@@ -55,6 +60,16 @@ def layout(key: str) -> tuple[str, str, str]:
     return UNKNOWN
 
 
+def csv_columns(key: str, shape: tuple) -> list[str]:
+    """Column names of one history dataset's rows in history.csv."""
+    units = layout(key)[0]
+    if shape == ():
+        return [f"{key} [{units}]"]
+    n = int(np.prod(shape))
+    suffixes = "xyz" if n == 3 else [str(i) for i in range(n)]
+    return [f"{key}_{c} [{units}]" for c in suffixes]
+
+
 class History:
     def __init__(self, path: Path, restart_from: Path | None = None, rows: int = 0):
         """A new history, or (restart) the first `rows` rows of `restart_from` continued: truncated in place
@@ -65,6 +80,7 @@ class History:
         self.file = h5py.File(self.path, "a" if same else "w", locking=False)
         self.file.attrs["format"] = "fsi-cosim history v2: one row per committed step, SI units (attribute units)"
         self.rows = rows
+        self.csv, self.csv_keys = None, None
         if restart_from is None:
             return
         if same:
@@ -83,6 +99,26 @@ class History:
                             self.append_rows(name, obj[:rows])
                 source.visititems(copy)
         self.file.flush()
+        self._rewrite_csv()
+
+    def _rewrite_csv(self) -> None:
+        """history.csv from the HDF5 rows (after a restart truncated or copied them)."""
+        keys = []
+        self.file.visititems(lambda name, obj: keys.append(name) if isinstance(obj, h5py.Dataset)
+                             and not name.startswith("static/") else None)
+        if not keys:
+            return
+        self._open_csv(keys, {k: self.file[k].shape[1:] for k in keys})
+        n = min(self.file[k].shape[0] for k in keys)
+        if n:
+            table = np.hstack([self.file[k][:n].reshape(n, -1).astype(float) for k in self.csv_keys])
+            np.savetxt(self.csv, table, delimiter=",", fmt="%.17g")
+        self.csv.flush()
+
+    def _open_csv(self, keys, shapes) -> None:
+        self.csv_keys = sorted(keys, key=lambda k: (k != "time", k))      # the same order after a restart
+        self.csv = open(self.path.with_suffix(".csv"), "w", buffering=1 << 16)
+        self.csv.write(",".join(c for k in self.csv_keys for c in csv_columns(k, shapes[k])) + "\n")
 
     def _create(self, key: str, value: np.ndarray, rows: bool) -> h5py.Dataset:
         units, dtype, description = layout(key)
@@ -126,8 +162,17 @@ class History:
             self._write_static(key, value)
         self.rows += 1
         self.file.flush()
+        if self.csv is None:
+            self._open_csv([k for k in row if k not in static], {k: np.shape(row[k]) for k in row})
+        values = [np.ravel(np.asarray(row[k], dtype=float)) if k in row else
+                  np.full(int(np.prod(self.file[k].shape[1:])), np.nan) for k in self.csv_keys]
+        self.csv.write(",".join(f"{v:.17g}" for v in np.concatenate(values)) + "\n")
+        self.csv.flush()
 
     def close(self) -> None:
         if self.file:
             self.file.close()
             self.file = None
+        if self.csv:
+            self.csv.close()
+            self.csv = None

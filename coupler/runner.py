@@ -38,6 +38,18 @@ def write_json_atomic(path: Path, data: dict) -> None:
     os.replace(tmp, path)
 
 
+def history_row(step: int, dt: float, result, names, records: dict) -> dict:
+    """The history.h5 row of a committed step: the coupler's own columns plus the solvers' `records`."""
+    row = {"time": np.array(step * dt), "coupling/iterations": np.array(result.iterations),
+           "coupling/converged": np.array(result.converged),
+           "interface/force_total": result.loads[:, 0:3].sum(axis=0) if len(result.loads) else np.zeros(3)}
+    for name, m in zip(names, result.measures):
+        row[f"coupling/residuals/{name}"] = np.array(m.norm)
+        row[f"coupling/relative_residuals/{name}"] = np.array(min(m.relative, 1e300))
+    row.update(records)
+    return row
+
+
 class Postbox:
     """The coupler's view of both solver groups: posts to all ranks, waits politely for replies, and turns an
     `error` message from any rank of any group into `ParticipantFailed` while waiting for anything."""
@@ -136,18 +148,6 @@ class RemoteSolver:
     def finish(self, status) -> dict:
         self.postbox.post_all(self.role, "finish", {"status": status})
         return self._reply("finished").header.get("summary", {})
-
-
-def history_row(step: int, dt: float, result, names, records: dict) -> dict:
-    """The history.h5 row of a committed step: the coupler's own columns plus the solvers' `records`."""
-    row = {"time": np.array(step * dt), "coupling/iterations": np.array(result.iterations),
-           "coupling/converged": np.array(result.converged),
-           "interface/force_total": result.loads[:, 0:3].sum(axis=0) if len(result.loads) else np.zeros(3)}
-    for name, m in zip(names, result.measures):
-        row[f"coupling/residuals/{name}"] = np.array(m.norm)
-        row[f"coupling/relative_residuals/{name}"] = np.array(min(m.relative, 1e300))
-    row.update(records)
-    return row
 
 
 class Run:

@@ -1,16 +1,17 @@
 """Open a results file with ParaView's own readers and print what they read, as JSON (run by
 tests/outputs/test_paraview_readers.py in a separate process: ParaView's VTK stays out of pytest's).
 
-    python paraview_probe.py {xdmf|xdmf3|vtu|pvd} FILE [{xdmf|...} FILE]...
+    python paraview_probe.py {xdmf|xdmf3|vtu|pvd|csv} FILE [{xdmf|...} FILE]...
 
 Prints a JSON list, per file {"times": [...], "steps": [[block, ...] per time]}; a block is {"class", "points", "cells",
-"origin", "spacing", "dims" (image data), "cell"/"point"/"field": {array name: values}}.
+"origin", "spacing", "dims" (image data), "cell"/"point"/"field": {array name: values}}; a table (csv) is
+{"class", "rows": {column name: values}}.
 """
 import json
 import sys
 
 from paraview import servermanager
-from paraview.simple import PVDReader, XDMFReader, Xdmf3ReaderT, XMLUnstructuredGridReader
+from paraview.simple import CSVReader, PVDReader, XDMFReader, Xdmf3ReaderT, XMLUnstructuredGridReader
 from vtkmodules.util.numpy_support import vtk_to_numpy
 
 
@@ -26,6 +27,8 @@ def arrays(attributes):
 
 
 def describe(block):
+    if block.IsA("vtkTable"):
+        return {"class": block.GetClassName(), "rows": arrays(block.GetRowData())}
     out = {"class": block.GetClassName(), "points": block.GetNumberOfPoints(), "cells": block.GetNumberOfCells(),
            "cell": arrays(block.GetCellData()), "point": arrays(block.GetPointData()),
            "field": arrays(block.GetFieldData())}
@@ -41,6 +44,8 @@ def read(kind, path):
         reader = XDMFReader(FileNames=[path])
     elif kind == "xdmf3":
         reader = Xdmf3ReaderT(FileName=[path])
+    elif kind == "csv":
+        reader = CSVReader(FileName=[path])
     elif kind == "vtu":
         reader = XMLUnstructuredGridReader(FileName=[path])
     else:

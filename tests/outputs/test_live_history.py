@@ -1,6 +1,7 @@
 """history.h5 is read by other processes (h5py with its default file locking, h5dump) while a real
 `fsi run` writes it, and it describes itself: units on every dataset, integer counts, boolean flags, the
-static state and the displacement's reference."""
+static state and the displacement's reference. history.csv, the same rows for ParaView's CSV reader, grows
+with it."""
 from __future__ import annotations
 
 import json
@@ -12,8 +13,9 @@ import h5py
 import numpy as np
 import pytest
 
-from coupler.history import layout
+from coupler.history import History, layout
 from tests.conftest import PYTHON, REPO, clean_env
+from tests.outputs.test_paraview_readers import paraview_read
 
 pytestmark = pytest.mark.mpi
 CASE = REPO / "cases" / "verification" / "cantilever_strip_theory.yaml"
@@ -26,12 +28,14 @@ def test_history_is_read_while_the_run_writes_it(tmp_path):
            "--set", "output.postprocess=false", "--set", "structure.gravity=[0.0, -9.81, 0.0]"]
     run = subprocess.Popen(cmd, cwd=tmp_path, env=clean_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                            text=True)
-    rows_seen, failed_opens, dumped = [], 0, None
+    rows_seen, failed_opens, dumped, csv_rows = [], 0, None, []
     history = out / "history.h5"
     while run.poll() is None:
         time.sleep(0.1)
         if not history.exists():
             continue
+        if (out / "history.csv").exists():
+            csv_rows.append(len((out / "history.csv").read_text().splitlines()) - 1)     # minus the header
         try:
             with h5py.File(history, "r") as h:          # h5py's defaults: file locking on, no SWMR
                 if "time" not in h:
@@ -50,6 +54,7 @@ def test_history_is_read_while_the_run_writes_it(tmp_path):
     assert len(set(live)) >= 3 and live == sorted(live), rows_seen     # it grew while we watched
     assert failed_opens <= len(rows_seen) // 10, (failed_opens, len(rows_seen))
     assert dumped is not None and dumped.returncode == 0, dumped and dumped.stderr
+    assert len(set(n for n in csv_rows if 0 < n < 300)) >= 3 and csv_rows == sorted(csv_rows), csv_rows
     assert 'DATASET "time"' in dumped.stdout
 
     with h5py.File(history, "r") as h:
@@ -65,6 +70,13 @@ def test_history_is_read_while_the_run_writes_it(tmp_path):
         static = h["static/probes/tip/displacement"][:]
         assert h["probes/tip/displacement"].attrs["static_state"] == "/static/probes/tip/displacement"
         u = h["probes/tip/displacement"][:]
+        t_all, iterations = h["time"][:], h["coupling/iterations"][:]
+    (csv,) = paraview_read("csv", out / "history.csv")
+    (table,) = csv["steps"][0]
+    columns = table["rows"]
+    assert np.allclose(columns["time [s]"], t_all) and np.allclose(columns["probes/tip/displacement_y [m]"], u[:, 1])
+    assert np.array_equal(columns["coupling/iterations [1]"], iterations)
+    assert not any(name.startswith("static/") for name in columns)
     # the static sag dominates the total displacement: the motion oscillates about it
     assert static[1] < -1e-3 and abs(u[:, 1].mean() - static[1]) < 0.05 * abs(static[1])
     assert json.loads((out / "summary.json").read_text())["status"] == "completed"
@@ -88,3 +100,29 @@ def test_fluid_fields_are_written_while_a_reader_holds_them_open(tmp_path):
         holder.communicate("", timeout=30)
     with h5py.File(tmp_path / "fields.h5", "r") as f:
         assert sorted(f) == ["step_00000000", "step_00000001"] and f["step_00000001/pressure"][...].min() == 1.0
+
+
+def test_csv_follows_a_restart(tmp_path):
+    def row(k):
+        return {"time": np.array(0.1 * k), "coupling/iterations": np.array(k), "coupling/converged": np.array(True),
+                "probes/p/displacement": np.array([k, -k, 2.0 * k]), "static/probes/p/displacement": np.ones(3)}
+
+    first = History(tmp_path / "history.h5")
+    for k in range(1, 6):
+        first.append(row(k))
+    first.close()
+    lines = (tmp_path / "history.csv").read_text().splitlines()
+    assert lines[0] == ("time [s],coupling/converged [1],coupling/iterations [1],probes/p/displacement_x [m],"
+                        "probes/p/displacement_y [m],probes/p/displacement_z [m]") and len(lines) == 6
+    assert lines[1] == "0.10000000000000001,1,1,1,-1,2"
+    other = tmp_path / "other"
+    other.mkdir()
+    for target in (tmp_path / "history.h5", other / "history.h5"):       # restart in place, and into a copy
+        h = History(target, tmp_path / "history.h5", rows=3)
+        h.append(row(4))
+        h.close()
+        table = np.loadtxt(target.with_suffix(".csv"), delimiter=",", skiprows=1)
+        assert table.shape == (4, 6) and np.allclose(table[:, 0], [0.1, 0.2, 0.3, 0.4])
+        assert np.allclose(table[:, 3:], [[k, -k, 2.0 * k] for k in range(1, 5)])
+        with h5py.File(target) as f:
+            assert f["time"].shape == (4,) and f["static/probes/p/displacement"].shape == (3,)
