@@ -46,19 +46,16 @@ def write_modes_json(path, summary: dict) -> None:
 
 def write_vtu(path, nodes, elements, point_data: dict, field_data: dict | None = None) -> None:
     """Line mesh with point data (ParaView), via meshio; `field_data` (name -> 1-D float array) becomes the
-    VTK FieldData of the grid (meshio 5 reads FieldData but does not write it, so it is added here)."""
+    VTK FieldData of the grid (meshio writes point and cell data only)."""
     import meshio
 
     meshio.write(str(path), meshio.Mesh(points=np.asarray(nodes, float),
                                         cells=[("line", np.asarray(elements, np.int64))],
                                         point_data=point_data), file_format="vtu")
     if field_data:
-        arrays = "".join(f'<DataArray type="Float64" Name="{name}" NumberOfTuples="{np.size(v)}" '
-                         f'format="ascii">{" ".join(repr(float(x)) for x in np.ravel(v))}</DataArray>\n'
-                         for name, v in field_data.items())
-        text = Path(path).read_text()
-        Path(path).write_text(text.replace("<UnstructuredGrid>", f"<UnstructuredGrid>\n<FieldData>\n{arrays}"
-                                           "</FieldData>", 1))
+        from coupler.wet_modes_output import add_field_data
+
+        add_field_data(path, field_data)
 
 
 def write_pvd(path, entries) -> None:
