@@ -3,7 +3,8 @@ step in progress). Only the coupler writes it.
 
 Live reading: the coupler opens the file without an HDF5 file lock and flushes it after every step, so
 h5py (`h5py.File(path, "r")`), h5dump and other HDF5 readers open it while the run writes; each open sees
-the steps flushed before it. An open that coincides with a flush can fail ("truncated file"): open again.
+the steps flushed before it. An open or a read that coincides with a flush can fail (OSError "truncated
+file", or a RuntimeError from h5py): read again.
 (HDF5's SWMR mode was not chosen: the h5dump of HDF5 1.10 cannot open a file in SWMR write mode.)
 
 Self-describing: every dataset has a `units` attribute (SI, "1" for dimensionless) and a `description`;

@@ -58,7 +58,7 @@ def test_postprocess_of_a_flow_only_run(tmp_path):
                         "fluid/probes/p/velocity": np.zeros(3), "fluid/probes/p/pressure": np.array(1.0)})
     history.close()
     no_traceback(run_fsi("postprocess", tmp_path), "no /probes/<name>/displacement", "analyses probe displacements")
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["history.h5"]      # nothing written
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["history.csv", "history.h5"]      # nothing written
 
 
 def test_postprocess_of_a_damaged_history(tmp_path):

@@ -43,7 +43,7 @@ def test_history_is_read_while_the_run_writes_it(tmp_path):
                 t = h["time"][:]
                 rows_seen.append(t.size)
                 assert np.all(np.diff(t) > 0)
-        except OSError:                                 # an open that met the step's flush: try again
+        except (OSError, RuntimeError, KeyError):       # a read that met the step's flush: try again
             failed_opens += 1
             continue
         if dumped is None and t.size > 0 and shutil.which("h5dump"):
