@@ -62,6 +62,61 @@ _StrictSafeLoader.add_implicit_resolver(
     list("-+0123456789"))
 
 
+# Limits on what a case file may be (a hostile or broken file is refused in well under a second, with
+# bounded memory, instead of exhausting the recursion limit or expanding an alias bomb): the file's size,
+# nesting depth, and the number of nodes once aliases are expanded. The shipped cases have at most 340
+# nodes, depth 5 and 4 KB.
+MAX_CASE_BYTES = 1 << 20
+MAX_DEPTH = 32
+MAX_NODES = 20_000
+# Largest magnitude of a number: any physical input in SI units is far below; above it, products of two
+# inputs (k x^2, rho v^2 A) overflow float64 at run time.
+MAX_MAGNITUDE = 1.0e100
+
+
+def _check_structure(path: Path, text: str) -> None:
+    """Depth, event count and alias-expanded size of the YAML text, from the event stream (iterative:
+    no recursion, no construction). Raises CaseError naming the line."""
+    if len(text.encode("utf-8", "surrogatepass")) > MAX_CASE_BYTES:
+        raise CaseError(f"{path}: the case file is larger than {MAX_CASE_BYTES >> 10} KiB (not a case file?)")
+    depth, events = 0, 0
+    sizes: dict[str, int] = {}            # anchor -> expanded node count of the anchored node
+    stack: list[list] = []                # open collections: [anchor, expanded count so far]
+    # libyaml's event parser where Debian ships it (20x faster than the pure-Python one: the limits are
+    # reached in milliseconds); the events are the same
+    parser = yaml.CSafeLoader if getattr(yaml, "__with_libyaml__", False) else _StrictSafeLoader
+    for event in yaml.parse(text, Loader=parser):
+        events += 1
+        if events > MAX_NODES:
+            raise CaseError(f"{path}:{event.start_mark.line + 1}: more than {MAX_NODES} YAML nodes "
+                            f"(not a case file?)")
+        if isinstance(event, yaml.AliasEvent):
+            count = sizes.get(event.anchor, 1)
+        elif isinstance(event, (yaml.MappingStartEvent, yaml.SequenceStartEvent)):
+            depth += 1
+            if depth > MAX_DEPTH:
+                raise CaseError(f"{path}:{event.start_mark.line + 1}: nesting deeper than {MAX_DEPTH} levels "
+                                f"(not a case file?)")
+            stack.append([event.anchor, 1])
+            continue
+        elif isinstance(event, (yaml.MappingEndEvent, yaml.SequenceEndEvent)):
+            depth -= 1
+            anchor, count = stack.pop()
+            if anchor:
+                sizes[anchor] = count
+        elif isinstance(event, yaml.ScalarEvent):
+            count = 1
+            if event.anchor:
+                sizes[event.anchor] = 1
+        else:
+            continue
+        if stack:
+            stack[-1][1] += count
+            if stack[-1][1] > MAX_NODES:
+                raise CaseError(f"{path}:{event.start_mark.line + 1}: the aliases (*name) expand to more than "
+                                f"{MAX_NODES} YAML nodes (an alias bomb?)")
+
+
 class _LineIndex:
     """Maps key paths to 1-based line numbers of the YAML source (via the composed node tree)."""
 
@@ -152,6 +207,7 @@ def _parse_override(text: str) -> tuple[list, object, str]:
     if not key or any(not part for part in key.split(".")):
         raise CaseError(f"--set {text!r}: empty key in {key!r}")
     try:
+        _check_structure(Path(f"--set {key}"), raw)
         value = yaml.load(raw, Loader=_StrictSafeLoader) if raw.strip() else ""
     except yaml.YAMLError as exc:
         raise CaseError(f"--set {text!r}: value is not valid YAML ({exc.problem})") from None
@@ -189,7 +245,10 @@ def _apply_override(data: dict, parts: list, value, key: str):
 
 def _non_finite(data, path=()):
     if isinstance(data, float) and not math.isfinite(data):
-        yield path
+        yield path, "NaN or infinity is not a valid value"
+    elif isinstance(data, (int, float)) and not isinstance(data, bool) and abs(data) > MAX_MAGNITUDE:
+        shown = f"{data:.3g}" if isinstance(data, float) else f"an integer of {len(str(abs(data)))} digits"
+        yield path, f"{shown} is too large (|value| > {MAX_MAGNITUDE:g}: it would overflow at run time)"
     elif isinstance(data, dict):
         for k, v in data.items():
             yield from _non_finite(v, path + (k,))
@@ -203,7 +262,7 @@ def solver_schema(role: str, solver: str) -> dict:
     from coupler import registry  # local import: registry imports solver schema modules lazily
 
     own = registry.solver_schema(role, solver)
-    section = copy.deepcopy(common_schema.role_common(role, solver))
+    section = copy.deepcopy(common_schema.role_common(role))
     section["properties"].update(copy.deepcopy(own.get("properties", {})))
     section["required"] = sorted(set(section.get("required", [])) | set(own.get("required", [])))
     for key in ("allOf", "anyOf", "oneOf", "if", "then", "else", "dependentRequired"):
@@ -216,6 +275,7 @@ def full_schema(data: dict, reporter: _Reporter) -> dict:
     from coupler import registry
 
     schema = copy.deepcopy(common_schema.CASE_SCHEMA)
+    common_schema.select_acceleration(schema, data, reporter.error)
     for role in ROLES:
         section = data.get(role)
         if not isinstance(section, dict):
@@ -298,6 +358,7 @@ def load_case(path, overrides=(), check_solvers: bool = True) -> Case:
     except (OSError, UnicodeDecodeError) as exc:
         raise CaseError(f"{path}: cannot read the case file ({exc})") from None
     try:
+        _check_structure(path, text)
         root = yaml.compose(text, Loader=_StrictSafeLoader)
         data = yaml.load(text, Loader=_StrictSafeLoader)
     except yaml.MarkedYAMLError as exc:
@@ -320,8 +381,8 @@ def load_case(path, overrides=(), check_solvers: bool = True) -> Case:
         _apply_override(data, parts, value, key)
         applied[key] = value
     reporter = _Reporter(path, _LineIndex(root), applied)
-    for bad in _non_finite(data):
-        raise reporter.error(bad, "NaN or infinity is not a valid value")
+    for bad, problem in _non_finite(data):
+        raise reporter.error(bad, problem)
     schema = full_schema(data, reporter)
     validator = jsonschema.Draft7Validator(schema)
     errors = _best_error(validator.iter_errors(data))

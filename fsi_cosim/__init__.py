@@ -95,17 +95,18 @@ class Results:
         return self.frequencies(compare)["table"]
 
 
-def run(case: Case, output=None, in_process: bool = False, quiet: bool = False) -> Results:
+def run(case: Case, output=None, in_process: bool = False, quiet: bool = False, force: bool = False) -> Results:
     """Run `case` into `output` (default: the case's output.dir) and return its Results.
 
     in_process: every role in this process, no MPI processes (each solver on one rank); else the MPMD run
-    of `fsi run`. quiet: no progress output."""
+    of `fsi run`. quiet: no progress output. force: `fsi run --force` (a folder holding another run's
+    results is started clean instead of refused)."""
     results = case.results_dir(output)
     if in_process:
         return _run_in_process(case, results)
     from coupler import cli
 
-    args = ["run", str(case.path), "--output", str(results)]
+    args = ["run", str(case.path), "--output", str(results)] + (["--force"] if force else [])
     for text in _override_strings(case.overrides):
         args += ["--set", text]
     with redirect_stdout(io.StringIO()) if quiet else nullcontext():

@@ -1,6 +1,6 @@
 """`fsi modes`: eigen-analysis of the structure in vacuum.
 
-Writes into the output folder: `modes.json` (DESIGN §5: `frequencies_hz` ascending, `modes` list of
+Writes into the output folder: `modes.json` (docs/design.md §5: `frequencies_hz` ascending, `modes` list of
 {`frequency_hz`, `dominant_direction`}, plus translational shares), `modes.vtu` (ParaView: point data
 `mode_<k>` displacement and `mode_<k>_rotation` per mode, mass normalised; field data `frequencies_hz`),
 `modes.pvd` + `modes/mode_<k>.vtu` (the same shapes as a series ParaView steps through: "time" = mode number,
@@ -153,7 +153,7 @@ def run_modes(context, output_dir) -> dict:
     from structure_solver.timoshenko.model import Beam, resolve_structure
 
     beam = Beam.from_case(context.case)
-    count = int(resolve_structure(context.case).get("modes", 12)) or 12
+    count = int(resolve_structure(context.case)["modes"]) or 12
     modes = compute_modes(beam, count)
     summary = modes_summary(beam, modes)
     out = Path(output_dir)
