@@ -214,7 +214,8 @@ def history_extent(results: Path) -> tuple[int, float]:
 
         with h5py.File(Path(results) / "history.h5", "r") as h:
             lengths = []
-            h.visititems(lambda name, obj: lengths.append(obj.shape[0]) if isinstance(obj, h5py.Dataset) else None)
+            h.visititems(lambda name, obj: lengths.append(obj.shape[0]) if isinstance(obj, h5py.Dataset)
+                         and not name.startswith("static/") else None)      # static/: written once, not rows
             rows = min(lengths) if "time" in h else 0          # a row cut short by a failure does not count
             return rows, float(h["time"][rows - 1]) if rows else 0.0
     except Exception:  # noqa: BLE001 - any state of the file: nothing to report from it

@@ -14,8 +14,8 @@ CASE = REPO / "cases" / "verification" / "taylor_green.yaml"
 PRESSURE = "-ksp_type cg -pc_type gamg -ksp_rtol 1e-10"          # the case file's pressure options
 
 
-def run(tmp_path, pressure, petsc_options):
-    proc = run_fsi("run", CASE, "--output", tmp_path / "out", "--set", "time.end=0.025",
+def run(tmp_path, pressure, petsc_options, out="out"):
+    proc = run_fsi("run", CASE, "--output", tmp_path / out, "--set", "time.end=0.025",
                    "--set", "output.fields_interval=0", "--set", f"fluid.linear_solvers.pressure={pressure}",
                    cwd=tmp_path, env={"PETSC_OPTIONS": petsc_options})
     assert proc.returncode == 0, proc.stderr
@@ -39,7 +39,7 @@ def test_case_options_and_unprefixed_environment_options(tmp_path):
 
 def test_environment_wins_over_the_case(tmp_path):
     tight = pressure_iterations(run(tmp_path, PRESSURE + " -ksp_converged_reason", ""))
-    loose = run(tmp_path, PRESSURE, "-ksp_converged_reason -fluid_pressure_ksp_rtol 1e-3 -log_view")
+    loose = run(tmp_path, PRESSURE, "-ksp_converged_reason -fluid_pressure_ksp_rtol 1e-3 -log_view", "loose")
     assert "Linear fluid_velocity_ solve converged due to" in loose           # unprefixed: every solver
     assert "PETSc Performance Summary" in loose
     assert max(pressure_iterations(loose)) < min(tight)                          # rtol 1e-3 beat the case's 1e-10
