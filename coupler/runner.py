@@ -85,6 +85,18 @@ def write_json_atomic(path: Path, data: dict) -> None:
             f.truncate()
 
 
+def history_row(step: int, dt: float, result, names, records: dict) -> dict:
+    """The history.h5 row of a committed step: the coupler's own columns plus the solvers' `records`."""
+    row = {"time": np.array(step * dt), "coupling/iterations": np.array(result.iterations),
+           "coupling/converged": np.array(result.converged),
+           "interface/force_total": result.loads[:, 0:3].sum(axis=0) if len(result.loads) else np.zeros(3)}
+    for name, m in zip(names, result.measures):
+        row[f"coupling/residuals/{name}"] = np.array(m.norm)
+        row[f"coupling/relative_residuals/{name}"] = np.array(min(m.relative, 1e300))
+    row.update(records)
+    return row
+
+
 class Postbox:
     """The coupler's view of both solver groups: posts to all ranks, waits politely for replies, and turns an
     `error` message from any rank of any group into `ParticipantFailed` while waiting for anything."""
@@ -328,15 +340,8 @@ class Run:
             records = {}
             records.update(fluid.commit())
             records.update(structure.commit())
-            row = {"time": np.array(step * dt), "coupling/iterations": np.array(result.iterations),
-                   "coupling/converged": np.array(float(result.converged)),
-                   "interface/force_total": result.loads[:, 0:3].sum(axis=0) if len(result.loads) else np.zeros(3)}
-            for name, m in zip(names, result.measures):
-                row[f"coupling/residuals/{name}"] = np.array(m.norm)
-                row[f"coupling/relative_residuals/{name}"] = np.array(min(m.relative, 1e300))
-            row.update(records)
             try:
-                self.history.append(row)
+                self.history.append(history_row(step, dt, result, names, records))
             except OSError as exc:           # h5py's errors do not name the file
                 raise OSError(exc.errno, exc.strerror or str(exc), str(self.results / "history.h5")) from None
             self.in_step = None

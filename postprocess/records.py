@@ -40,6 +40,10 @@ class PluckRecord:
         return str(self.case.get("case", self.folder.name))
 
 
+class NothingToAnalyse(ValueError):
+    """A results folder without probe displacements (e.g. a flow-only run)."""
+
+
 def read_results(folder) -> PluckRecord:
     """Load history.h5 (required), case.yaml, summary.json and modes.json (optional) from `folder`."""
     import h5py
@@ -49,7 +53,11 @@ def read_results(folder) -> PluckRecord:
     history = folder / "history.h5"
     if not history.is_file():
         raise FileNotFoundError(f"{history}: no history.h5 in the results folder")
-    with h5py.File(history, "r") as h5:
+    try:
+        h5 = h5py.File(history, "r")
+    except OSError as exc:                       # not an HDF5 file, or damaged
+        raise OSError(None, f"cannot be read as HDF5 ({exc})", str(history)) from None
+    with h5:
         if "time" not in h5:
             raise ValueError(f"{history}: no /time dataset")
         time_s = np.asarray(h5["time"][...], dtype=float).ravel()
@@ -65,7 +73,7 @@ def read_results(folder) -> PluckRecord:
     # a crashed run may leave datasets one row apart (the step in progress): keep the common rows
     rows = min([n] + [v.shape[0] for v in probes.values()] + [v.shape[0] for v in loads.values()])
     if not probes:
-        raise ValueError(f"{history}: no /probes/<name>/displacement datasets")
+        raise NothingToAnalyse(f"{history}: no /probes/<name>/displacement datasets")
     # a failed run (NaN in a process) may end with non-finite rows: analyse what came before
     finite = np.isfinite(time_s[:rows])
     for v in list(probes.values()) + list(loads.values()):
