@@ -7,6 +7,8 @@
     tip = results.history("probes/tip/displacement")           # (n, 3) [m], with results.units(...)
     print(results.frequency_table())                           # `fsi postprocess`: writes frequencies.json, plots
     vacuum = fsi_cosim.modes(case, "results/cantilever_modes")  # modes.json content
+    wet = fsi_cosim.wet_modes(case, "results/cantilever_modes")  # `fsi modes --wet`, in this process
+    print(wet.frequencies_hz, wet.frequency_ratio)
 
 A thin layer over the command line's code (coupler/cli.py): a run here is exactly `fsi run`, with the same
 results folder. `run(..., in_process=True)` runs every role in this Python process instead, without MPI
@@ -26,7 +28,7 @@ import numpy as np
 
 from coupler.case import Case, CaseError, load_case as _load_case
 
-__all__ = ["Case", "CaseError", "Results", "RunFailed", "load_case", "modes", "run", "with_overrides"]
+__all__ = ["Case", "CaseError", "Results", "RunFailed", "load_case", "modes", "run", "wet_modes", "with_overrides"]
 
 
 class RunFailed(RuntimeError):
@@ -173,3 +175,17 @@ def modes(case: Case, output=None) -> dict:
     out = case.results_dir(output)
     with redirect_stdout(io.StringIO()):
         return run_modes(SolverContext(case.data, case.dir, out), out)
+
+
+def wet_modes(case: Case, output=None, quiet: bool = True):
+    """Wet modes with the case's fluid (`fsi modes --wet`, docs/wet_modes.md), both solvers in this process:
+    writes wet_modes.json, wet_modes.vtu, wet_modes.png into `output` (the case's output.dir if None) and
+    returns the `coupler.wet_modes.WetModes` result (frequencies, ratios, pairing, `summary()`)."""
+    from coupler.case import CaseInputError
+    from coupler.wet_modes import run_wet_modes
+
+    try:
+        return run_wet_modes(case, case.results_dir(output), log=(lambda line: None) if quiet else print)
+    except CaseInputError as exc:
+        raise case.input_error(exc) from None
+

@@ -39,6 +39,8 @@ def test_readme_example_runs(tmp_path):
     for folder in (mpmd, inproc):
         assert (folder / "convergence.png").is_file() and (folder / "summary.json").is_file()
     assert (tmp_path / "results" / "api_cantilever_modes" / "modes.vtu").is_file()
+    assert (tmp_path / "results" / "api_cantilever_modes" / "wet_modes.json").is_file()
+    assert "[2.5621" in proc.stdout                                    # the case file's expected wet value
     assert (mpmd / "frequencies.json").is_file()
 
 
