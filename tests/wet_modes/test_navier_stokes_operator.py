@@ -34,24 +34,31 @@ def _translations(n):
     return a
 
 
-def test_cylinder_in_a_square_box_has_the_potential_flow_added_mass():
-    fluid, n, displaced = _operator(16)
+@pytest.fixture(scope="module")
+def cylinder16():
+    """The D/h = 16 operator, shared by the tests below (its set-up is most of their cost)."""
+    return _operator(16)
+
+
+def test_cylinder_in_a_square_box_has_the_potential_flow_added_mass(cylinder16):
+    fluid, n, displaced = cylinder16
+    before = fluid.added_mass_statistics().get("right_hand_sides", 0)
     loads = fluid.added_mass_loads(_translations(n))
     c_x, c_y = -loads[0, :, 0].sum() / displaced, -loads[1, :, 1].sum() / displaced
     assert CIRCUMSCRIBED <= c_x <= INSCRIBED, c_x                 # measured 1.0299
     assert c_y == pytest.approx(c_x, rel=1e-3)                    # the square's symmetry, on 102 points
     assert abs(loads[0, :, 1].sum()) < 1e-9 * displaced           # no cross-coupling
     stats = fluid.added_mass_statistics()
-    assert stats["right_hand_sides"] == 2 and stats["solves"] >= 2 and stats["cells"] == 128 * 128 * 2
+    assert stats["right_hand_sides"] == before + 2 and stats["solves"] >= 2 and stats["cells"] == 128 * 128 * 2
     # linear: twice the acceleration, twice the loads; the same answer on every call (a pure function)
     again = fluid.added_mass_loads(2.0 * _translations(n))
     assert np.allclose(again, 2.0 * loads, rtol=1e-5, atol=1e-9 * displaced)
 
 
-def test_the_operator_is_symmetric():
+def test_the_operator_is_symmetric(cylinder16):
     """Green's reciprocity: the work of shape i's loads on shape j equals that of j's on i. Two shapes that
     couple (x translation, and a tilt about y: x velocity growing along the axis)."""
-    fluid, n, displaced = _operator(16)
+    fluid, n, displaced = cylinder16
     z = np.linspace(0.0, 1.0, n)
     shapes = np.zeros((2, n, 6))
     shapes[0, :, 0] = 1.0
@@ -62,10 +69,10 @@ def test_the_operator_is_symmetric():
     assert np.all(np.linalg.eigvalsh(0.5 * (work + work.T)) > 0)
 
 
-def test_one_refined_level_gives_the_uniform_grids_operator():
+def test_one_refined_level_gives_the_uniform_grids_operator(cylinder16):
     """Base D/h = 8 plus one level (D/h = 16 at the body) against the uniform D/h = 16 grid: the kernels sit
     on the finest level, so only the far field differs (measured: 5e-5 relative)."""
-    uniform, n, displaced = _operator(16)
+    uniform, n, displaced = cylinder16
     refined, _, _ = _operator(16, refined_overrides(16, levels=1))
     a = _translations(n)[:1]
     c_uniform = -uniform.added_mass_loads(a)[0, :, 0].sum() / displaced
