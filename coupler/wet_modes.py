@@ -27,18 +27,20 @@ class WetModesNotConverged(RuntimeError):
 
 @dataclass
 class WetModesSettings:
-    modes: int = 12                 # wet modes reported
-    subspace: int = 0               # basis size m (0: modes + 8, at most the structure's DOFs)
-    tolerance: float = 1.0e-4       # relative change of every reported frequency between iterations
-    max_iterations: int = 6         # subspace iterations (each: m fluid solves)
+    """The case's `wet_modes` section (defaults: coupler/schema.py)."""
+
+    modes: int                      # wet modes reported
+    subspace: int                   # basis size m (0: modes + 8, at most the structure's DOFs)
+    tolerance: float                # relative change of every reported frequency between iterations
+    max_iterations: int             # subspace iterations (each: m fluid solves)
 
     @classmethod
     def from_case(cls, case) -> "WetModesSettings":
-        section = dict(case.get("wet_modes") or {})
-        modes = section.get("modes") or int((case["structure"].get("modes") or 12))
-        return cls(modes=int(modes), subspace=int(section.get("subspace", 0)),
-                   tolerance=float(section.get("tolerance", 1.0e-4)),
-                   max_iterations=int(section.get("max_iterations", 6)))
+        """From a resolved case (defaults filled in); `modes` falls back to structure.modes, else 12."""
+        section = case["wet_modes"]
+        modes = section.get("modes") or case["structure"].get("modes") or 12
+        return cls(modes=int(modes), subspace=int(section["subspace"]), tolerance=float(section["tolerance"]),
+                   max_iterations=int(section["max_iterations"]))
 
     @property
     def subspace_size(self) -> int:
@@ -123,7 +125,7 @@ def compute_wet_modes(fluid, structure, settings: WetModesSettings, log=print, f
             f"wet modes: the frequencies still changed by {change:.2e} (> wet_modes.tolerance "
             f"{settings.tolerance:g}) after wet_modes.max_iterations = {settings.max_iterations} iterations")
     stats = dict(fluid.added_mass_statistics() or {})
-    stats.setdefault("solves", int(sum(1 for _ in history) * basis.shape[0]))
+    stats.setdefault("solves", len(history) * basis.shape[0])
     stats["wall_time_s"] = round(fluid_time, 3)
     stats["solver"] = fluid_name
     stats["total_wall_time_s"] = round(time.perf_counter() - wall0, 3)

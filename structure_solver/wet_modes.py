@@ -35,16 +35,12 @@ SHIFT = -1.0       # rad^2/s^2: (K - SHIFT M) is positive definite even with rig
 
 class WetModalSubspace:
     """K, M: sparse (ndof, ndof). to_interface(X (ndof, k)) -> (k, n, 6); from_interface(L (k, n, 6)) ->
-    (ndof, k) (the loads as DOF force vectors: the transpose of to_interface). translation_dofs: (3,) lists
-    of DOF indices of x, y, z translation (for dominant directions)."""
+    (ndof, k) (the loads as DOF force vectors: the transpose of to_interface); subspace: basis size m."""
 
-    def __init__(self, K, M, to_interface: Callable, from_interface: Callable, subspace: int,
-                 vacuum: Modes | None = None):
+    def __init__(self, K, M, to_interface: Callable, from_interface: Callable, subspace: int):
         self.K, self.M = K.tocsr(), M.tocsr()
         self.to_interface, self.from_interface = to_interface, from_interface
-        size = int(min(subspace, K.shape[0]))
-        self.vacuum = vacuum if vacuum is not None and vacuum.shapes.shape[1] >= size else natural_modes(K, M, size)
-        self.vacuum = Modes(self.vacuum.omega[:size], self.vacuum.shapes[:, :size])
+        self.vacuum = natural_modes(K, M, int(min(subspace, K.shape[0])))
         self.X = self.vacuum.shapes.copy()
         self._lu = spla.splu((self.K - SHIFT * self.M).tocsc())
 

@@ -46,13 +46,16 @@ class ImpulsiveAddedMass:
     `kinematics` (n, 12); rtol: relative residual of the normal equations (weighted L2);
     max_iterations: CGLS iterations per right-hand side."""
 
-    def __init__(self, solver, body, kinematics: np.ndarray, rtol: float = 1e-6, max_iterations: int = 500):
+    def __init__(self, solver, body, kinematics: np.ndarray, rtol: float, max_iterations: int):
         self.solver, self.body = solver, body
         self.kinematics = np.array(kinematics, dtype=float).reshape(-1, 12)
         self.rtol, self.max_iterations = float(rtol), int(max_iterations)
         ops = body.operators
         self.weights = ops.lagrangian_volume * body.inside          # points outside the domain: no force
         self.normals = body.normals if body.constraint == "no_penetration" else None
+        active = (self.weights > 0).astype(float)
+        self._mask = active if self.normals is not None else active[:, None]   # the unknowns' shape
+        self._point_mask = active[:, None]
         s = solver
         self._vec = [v.duplicate() for v in s.u]
         self._tmp = [v.duplicate() for v in s.u]
@@ -66,8 +69,9 @@ class ImpulsiveAddedMass:
 
     # -- the Schur complement -------------------------------------------------------------------------------
     def _to_force(self, x: np.ndarray) -> np.ndarray:
-        """Unknowns (nL,) normal or (nL, 3) -> point forces (nL, 3)."""
-        return x[:, None] * self.normals if self.normals is not None else x
+        """Unknowns (nL,) normal or (nL, 3) -> point forces (nL, 3), zero at points that take no part."""
+        force = x[:, None] * self.normals if self.normals is not None else x
+        return force * self._point_mask
 
     def _constrain(self, velocity: np.ndarray) -> np.ndarray:
         return np.sum(velocity * self.normals, axis=1) if self.normals is not None else velocity
@@ -98,8 +102,7 @@ class ImpulsiveAddedMass:
     def apply(self, x: np.ndarray) -> np.ndarray:
         """C J P S C^T x for one right-hand side (masked by the point weights)."""
         ops = self.body.operators
-        force = self._to_force(x) * (self.weights > 0)[:, None]
-        spread = ops.spread(force)
+        spread = ops.spread(self._to_force(x))
         for d in range(3):
             values = np.ravel(spread[d]).copy()
             values[self._frozen[d]] = 0.0                # Dirichlet faces keep their value
@@ -112,7 +115,7 @@ class ImpulsiveAddedMass:
             from mpi4py import MPI
 
             comm.Allreduce(MPI.IN_PLACE, velocity, op=MPI.SUM)
-        return self._constrain(velocity) * self._mask()
+        return self._constrain(velocity) * self._mask
 
     # -- the operator -----------------------------------------------------------------------------------
     def targets(self, accelerations: np.ndarray) -> np.ndarray:
@@ -123,12 +126,8 @@ class ImpulsiveAddedMass:
             kin[:, KINEMATICS_FIELDS["velocity"]] = a[:, 0:3]
             kin[:, KINEMATICS_FIELDS["angular_velocity"]] = a[:, 3:6]
             _, velocity = surface_motion(self.body.surface, self.body.interface, kin)
-            out.append(self._constrain(velocity) * self._mask())
+            out.append(self._constrain(velocity) * self._mask)
         return np.stack(out)
-
-    def _mask(self) -> np.ndarray:
-        mask = (self.weights > 0).astype(float)
-        return mask if self.normals is not None else mask[:, None]
 
     def solve(self, targets: np.ndarray) -> np.ndarray:
         """The unknowns (m, nL[, 3]) for every right-hand side, by CGLS (conjugate gradients on the normal
@@ -183,8 +182,7 @@ class ImpulsiveAddedMass:
         s, body = self.solver, self.body
         out = np.zeros_like(accelerations)
         for j, a in enumerate(accelerations):
-            force = self._to_force(unknowns[j]) * (self.weights > 0)[:, None]
-            out[j] = (immersed_boundary_loads(force, body.operators.lagrangian_volume, s.rho, body.positions,
+            out[j] = (immersed_boundary_loads(self._to_force(unknowns[j]), body.operators.lagrangian_volume, s.rho, body.positions,
                                               body.surface, body.interface, self.kinematics)
                       + internal_fluid_inertia_from_acceleration(body.interface, self.kinematics, a, s.rho))
         log.info("added-mass operator: %d right-hand sides, CGLS iterations %s, %d pressure solves, %.2f s",
