@@ -9,7 +9,10 @@ Methods (docs/references.md §5 "Coupling"):
               between steps
 * `iqn-ils`   V = [dr], W = [dx~] (newest first, columns of `reused_steps` past steps kept), QR of V with a
               filter for nearly dependent columns, R c = -Q^T r_k, x_{k+1} = x~_k + W c
-              (Degroote et al. 2009).
+              (Degroote et al. 2009). With `initial_jacobian: added_mass` the part of the residual outside
+              span(V) is not relaxed but given a Newton step with the Jacobian the fluid's added-mass
+              operator implies (coupler/interface_jacobian.py): dx = -H0 (r - V c') - dX c' with
+              c' = argmin |V c - r|, dX = W - V and H0 ~ R'^-1 (H0 = -I gives the plain method).
 Inner products use per-block weights (displacement, rotation, velocity, angular velocity have different
 units): each block is divided by its norm in the previous step's converged x~ (preCICE's value
 preconditioner), frozen within a step.
@@ -42,7 +45,7 @@ class BlockScaling:
 
 
 class Acceleration:
-    """Interface of all methods. `begin_step(reference)` once per step, `next(x, x_tilde)` per iteration,
+    """Interface of all methods. `begin_step(reference, dt)` once per step, `next(x, x_tilde)` per iteration,
     `end_step()` when the step is converged (or accepted)."""
 
     omega = None   # the last relaxation factor, for logs (None: a quasi-Newton step)
@@ -50,9 +53,10 @@ class Acceleration:
     def __init__(self):
         self.scale = BlockScaling()
 
-    def begin_step(self, reference: np.ndarray) -> None:
+    def begin_step(self, reference: np.ndarray, dt: float | None = None) -> None:
         self.scale.update(reference)
         self.k = 0
+        self.dt = dt
 
     def next(self, x: np.ndarray, x_tilde: np.ndarray) -> np.ndarray:
         raise NotImplementedError
@@ -94,8 +98,8 @@ class Aitken(Acceleration):
     def omega(self):
         return float(self.omegas[KINEMATICS_BLOCK_FOR_LOGS])
 
-    def begin_step(self, reference):
-        super().begin_step(reference)
+    def begin_step(self, reference, dt=None):
+        super().begin_step(reference, dt)
         self.r_prev = None
 
     def next(self, x, x_tilde):
@@ -121,8 +125,9 @@ KINEMATICS_BLOCK_FOR_LOGS = 2   # the velocity block's factor is the one shown i
 
 class IQNILS(Acceleration):
     def __init__(self, initial_relaxation: float, reused_steps: int = 8, filter: str = "qr2",
-                 filter_limit: float = 1e-3):
+                 filter_limit: float = 1e-3, jacobian=None):
         super().__init__()
+        self.jacobian = jacobian        # an AddedMassJacobian (set up by the scheme), or None
         self.omega0 = float(initial_relaxation)
         self.reused_steps = int(reused_steps)
         self.filter = filter
@@ -133,8 +138,8 @@ class IQNILS(Acceleration):
         self.r_prev = self.xt_prev = None
         self.columns_used = 0
 
-    def begin_step(self, reference):
-        super().begin_step(reference)
+    def begin_step(self, reference, dt=None):
+        super().begin_step(reference, dt)
         self.V, self.W = [], []
         self.r_prev = self.xt_prev = None
 
@@ -142,6 +147,10 @@ class IQNILS(Acceleration):
         if self.reused_steps > 0 and self.V:
             self.past.insert(0, (self.V, self.W))
             del self.past[self.reused_steps:]
+
+    def forget_past(self) -> None:
+        """Drop the columns reused from past steps (they were taken with another interface Jacobian)."""
+        self.past.clear()
 
     def _columns(self):
         V = list(self.V)
@@ -199,21 +208,22 @@ class IQNILS(Acceleration):
             self.W.insert(0, x_tilde - self.xt_prev)
         self.r_prev, self.xt_prev = r.copy(), np.array(x_tilde, dtype=float)
         V_list, W_list = self._columns()
-        if not V_list:
-            self.columns_used = 0
-            self.omega = self.omega0
-            return x + self.omega0 * r
-        Vs = np.column_stack([self.scale(v) for v in V_list])
-        Q, R, kept = self._filtered_qr(Vs)
-        if not kept:
-            self.columns_used = 0
-            self.omega = self.omega0
-            return x + self.omega0 * r
-        c = np.linalg.solve(R, -Q.T @ self.scale(r))
+        Q = R = None
+        kept = []
+        if V_list:
+            Q, R, kept = self._filtered_qr(np.column_stack([self.scale(v) for v in V_list]))
         self.columns_used = len(kept)
+        if not kept and self.jacobian is None:
+            self.omega = self.omega0
+            return x + self.omega0 * r
         self.omega = None
-        update = sum(ci * W_list[j] for ci, j in zip(c, kept))
-        return x_tilde + update
+        c = np.linalg.solve(R, -Q.T @ self.scale(r)) if kept else []
+        if self.jacobian is None:
+            return x_tilde + sum(ci * W_list[j] for ci, j in zip(c, kept))
+        # c = -c': r + V c is the part of r the secants do not explain, W - V the iterates' differences
+        unexplained = r + sum(ci * V_list[j] for ci, j in zip(c, kept))
+        secant_step = sum(ci * (W_list[j] - V_list[j]) for ci, j in zip(c, kept))
+        return x - self.jacobian.solve(unexplained, self.dt) + secant_step
 
 
 def from_case(spec: dict) -> Acceleration:
@@ -225,5 +235,11 @@ def from_case(spec: dict) -> Acceleration:
     if method == "aitken":
         return Aitken(spec["initial_relaxation"])
     if method == "iqn-ils":
-        return IQNILS(spec["initial_relaxation"], spec["reused_steps"], spec["filter"], spec["filter_limit"])
+        jacobian = None
+        if spec["initial_jacobian"] == "added_mass":
+            from coupler.interface_jacobian import AddedMassJacobian
+
+            jacobian = AddedMassJacobian(spec["added_mass_modes"])
+        return IQNILS(spec["initial_relaxation"], spec["reused_steps"], spec["filter"], spec["filter_limit"],
+                      jacobian)
     raise ValueError(f"unknown acceleration {method!r}")

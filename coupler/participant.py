@@ -3,7 +3,9 @@
 `python -m fluid_solver CASE` and `python -m structure_solver CASE` both end up in `main(role, argv)`.
 Every rank of the role runs the same loop; rank 0 of the role answers the coupler. The messages
 (docs/design.md §2): interface (structure -> coupler -> fluid), begin, solve, commit, finish, stop; replies
-ready, loads / kinematics, records, finished; error and stopped from any rank.
+ready, loads / kinematics, records, finished; error and stopped from any rank. Optional capabilities:
+added_mass, wet_start, wet_step (`fsi modes --wet`), acceleration_rate and linear_response (the added-mass
+Jacobian of IQN-ILS).
 """
 from __future__ import annotations
 
@@ -176,6 +178,11 @@ class Participant:
                     check_finite(loads, "the added-mass loads")
                 self.reply("added_mass_loads", {"statistics": self.solver.added_mass_statistics()},
                            {"loads": loads})
+            elif msg.kind == "acceleration_rate":     # IQN-ILS with initial_jacobian: added_mass
+                self.reply("acceleration_rate", {"value": float(self.solver.acceleration_per_velocity())})
+            elif msg.kind == "linear_response":
+                response = np.asarray(self.solver.linear_response(msg.arrays["loads"]), dtype=float)
+                self.reply("kinematics_response", {}, {"kinematics": response})
             elif msg.kind == "wet_start":
                 self.reply("wet_basis", {}, self.solver.wet_modes_start(msg.header["subspace"]))
             elif msg.kind == "wet_step":

@@ -236,6 +236,36 @@ class RemoteSolver:
         self.postbox.post_all(self.role, "finish", {"status": status})
         return self._reply("finished").header.get("summary", {})
 
+    # -- the optional solver-API methods of `fsi modes --wet` and of the added-mass Jacobian ------------
+    statistics: dict = {}
+
+    def added_mass_loads(self, accelerations):
+        accelerations = np.ascontiguousarray(accelerations, dtype=float)
+        self.postbox.post_all(self.role, "added_mass", {}, {"accelerations": accelerations})
+        msg = self._reply("added_mass_loads", watch="the added-mass operator")
+        self.statistics = msg.header.get("statistics", {})
+        return msg.arrays["loads"].reshape(accelerations.shape)
+
+    def added_mass_statistics(self) -> dict:
+        return dict(self.statistics)
+
+    def acceleration_per_velocity(self) -> float:
+        self.postbox.post_all(self.role, "acceleration_rate", {"step": self.step})
+        return float(self._reply("acceleration_rate").header["value"])
+
+    def wet_modes_start(self, subspace: int):
+        self.postbox.post_all(self.role, "wet_start", {"subspace": int(subspace)})
+        return self._reply("wet_basis").arrays
+
+    def wet_modes_step(self, loads, count: int):
+        self.postbox.post_all(self.role, "wet_step", {"count": int(count)}, {"loads": np.ascontiguousarray(loads)})
+        return self._reply("wet_ritz").arrays
+
+    def linear_response(self, loads):
+        loads = np.ascontiguousarray(loads, dtype=float)
+        self.postbox.post_all(self.role, "linear_response", {"step": self.step}, {"loads": loads})
+        return self._reply("kinematics_response").arrays["kinematics"].reshape(loads.shape[0], -1, 12)
+
 
 def exchange_interface(postbox: Postbox, fluid: RemoteSolver, structure: RemoteSolver):
     """The start of every job: the structure's interface (and initial kinematics) forwarded to the fluid.

@@ -50,9 +50,14 @@ ACCELERATION_KEYS = {
         "filter_limit": {"type": "number", "exclusiveMinimum": 0, "maximum": 1, "default": 1.0e-3,
                          "description": "iqn-ils: filter threshold"},
         "initial_jacobian": {"enum": ["none", "added_mass"], "default": "none",
-                             "description": "iqn-ils: none starts from a zero interface Jacobian; added_mass "
-                                            "from the one the fluid's added-mass operator implies "
-                                            "(docs/design.md §8)"},
+                             "description": "iqn-ils: none relaxes the residual outside the secants' span by "
+                                            "initial_relaxation; added_mass gives it a Newton step with the "
+                                            "Jacobian the fluid's added-mass operator implies (the fluid and "
+                                            "the structure must support it; docs/design.md §6.4)"},
+        "added_mass_modes": {"type": "integer", "minimum": 1, "maximum": 1000, "default": 40,
+                             "description": "iqn-ils with initial_jacobian added_mass: vacuum modes on which "
+                                            "the fluid's operator is sampled at start (one added-mass solve "
+                                            "each)"},
     },
 }
 
@@ -213,10 +218,20 @@ def check_semantics(data: dict, error) -> None:
     for role in ("fluid", "structure"):
         if registry.solver_is_serial(role, data[role]["solver"]) and data[role]["ranks"] != 1:
             raise error((role, "ranks"), f"this {role} solver runs on exactly 1 rank")
-    acceleration = coupling["acceleration"]
-    if acceleration.get("initial_jacobian") == "added_mass":
-        # the fluids have the operator (docs/wet_modes.md); the quasi-Newton start from it is the next step
-        raise error(("coupling", "acceleration", "initial_jacobian"),
-                    "added_mass is not implemented yet: the fluids provide the added-mass operator "
-                    "(`fsi modes --wet`), but IQN-ILS does not start from it yet (use none)")
+    if coupling["acceleration"].get("initial_jacobian") == "added_mass":
+        check_added_mass_jacobian(data, error)
     data["output"].setdefault("dir", f"results/{data.get('case', 'case')}")
+
+
+def check_added_mass_jacobian(data: dict, error) -> None:
+    """`initial_jacobian: added_mass` needs the fluid's operator and the structure's vacuum modes and
+    linearised step response (solver capabilities the registry can tell before launch)."""
+    key = ("coupling", "acceleration", "initial_jacobian")
+    fluid = registry.solver_class("fluid", data["fluid"]["solver"])
+    if fluid is not None and not fluid.supports_added_mass():
+        raise error(key, f"added_mass needs the fluid's added-mass operator, and the fluid solver "
+                         f"{data['fluid']['solver']!r} has none (use none)")
+    structure = registry.solver_class("structure", data["structure"]["solver"])
+    if structure is not None and not (structure.supports_wet_modes() and structure.supports_linear_response()):
+        raise error(key, f"added_mass needs the structure's vacuum modes and step response, and the structure "
+                         f"solver {data['structure']['solver']!r} has none (use none)")

@@ -44,6 +44,9 @@ def format_iteration(step, t, k, measures, omega) -> str:
 
 
 class CouplingScheme:
+    """One step of serial Dirichlet-Neumann coupling: predictor, fluid, structure, convergence measures,
+    acceleration (docs/design.md §2)."""
+
     def __init__(self, coupling: dict, log=None):
         self.explicit = coupling["scheme"] == "explicit"
         self.max_iterations = 1 if self.explicit else coupling["max_iterations"]
@@ -65,11 +68,21 @@ class CouplingScheme:
         fluid.begin_step(t, dt)
         structure.begin_step(t, dt)
         x = self.predictor.predict()
-        self.acceleration.begin_step(self.kinematics_last)
+        self.acceleration.begin_step(self.kinematics_last, dt)
+        jacobian = getattr(self.acceleration, "jacobian", None)
+        if jacobian is not None:
+            self.prepare_jacobian(jacobian, fluid, structure, dt)
         loads_prev = self.loads_last
         omegas = []
         for k in range(1, self.max_iterations + 1):
             loads = np.asarray(fluid.solve(x), dtype=float)
+            if jacobian is not None and k == 1:
+                kappa = float(fluid.acceleration_per_velocity())
+                if jacobian.kappa is not None and kappa != jacobian.kappa:
+                    # another time discretisation (BDF1 -> BDF2, a new dt): the reused secants describe
+                    # another Jacobian
+                    self.acceleration.forget_past()
+                jacobian.kappa = kappa
             x_tilde = np.asarray(structure.solve(loads), dtype=float)
             measures = evaluate_all(self.measures, loads, loads_prev, x_tilde, x)
             converged = self.explicit or (k >= self.min_iterations and all(m.holds for m in measures))
@@ -90,3 +103,15 @@ class CouplingScheme:
         self.predictor.push(x_tilde)
         self.kinematics_last, self.loads_last = x_tilde, loads
         return StepResult(k, converged, measures, loads, x_tilde, omegas)
+
+    def prepare_jacobian(self, jacobian, fluid, structure, dt: float) -> None:
+        """The added-mass Jacobian's data (coupler/interface_jacobian.py): the fluid's operator on the
+        structure's first vacuum modes once per run, the structure's response to it once per step size."""
+        if not jacobian.ready:
+            basis = structure.wet_modes_start(jacobian.modes)["basis"]
+            figures = jacobian.set_operator(basis, fluid.added_mass_loads(basis))
+            self.log(f"initial Jacobian: the fluid's added-mass operator on {figures['basis']} vacuum modes "
+                     f"(rank {figures['rank']}, largest modal added mass {figures['largest_modal_added_mass']:.4g}"
+                     f", asymmetry {figures['asymmetry']:.2e})")
+        if not jacobian.has_response(dt):
+            jacobian.set_response(dt, structure.linear_response(jacobian.response_loads()))

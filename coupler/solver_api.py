@@ -186,6 +186,18 @@ class StructureSolver(StepSolver):
     def supports_wet_modes(cls) -> bool:
         return cls.wet_modes_start is not StructureSolver.wet_modes_start
 
+    # -- linearised step response (optional; IQN-ILS with initial_jacobian: added_mass) ----------------
+    def linear_response(self, loads: np.ndarray) -> np.ndarray:
+        """How the kinematics that `solve` returns in the current step (after `begin_step`) change per
+        change of the fluid loads: loads (m, n, 6) [N, N m], m right-hand sides, to kinematics changes
+        (m, n, 12). The step's time-discretised compliance, linearised about the saved state; exact for a
+        linear structure (then solve(f + df) = solve(f) + linear_response(df))."""
+        raise AddedMassUnsupported(f"{type(self).__name__} has no linearised step response")
+
+    @classmethod
+    def supports_linear_response(cls) -> bool:
+        return cls.linear_response is not StructureSolver.linear_response
+
 
 class FluidSolver(StepSolver):
     """Receives kinematics, returns loads. In a parallel fluid every rank holds the same object type;
@@ -212,6 +224,13 @@ class FluidSolver(StepSolver):
     def added_mass_statistics(self) -> dict:
         """JSON-able figures of the operator's work so far (e.g. cells, solves, wall_time_s)."""
         return {}
+
+    def acceleration_per_velocity(self) -> float:
+        """d a / d v [1/s]: how the current step's time discretisation (after `begin_step`) turns the
+        interface velocity at t + dt into the acceleration the fluid reacts to: 1/dt for BDF1,
+        (1 + 2 w) / ((1 + w) dt) for variable-step BDF2 (w = dt / dt_prev). With `added_mass_loads` it
+        gives the fluid's load Jacobian within a step: d loads = -M_a (d a / d v) d v."""
+        raise AddedMassUnsupported(f"the fluid solver {type(self).__name__} has no added-mass operator")
 
     @classmethod
     def supports_added_mass(cls) -> bool:

@@ -20,38 +20,10 @@ from coupler.wet_modes import WetModesNotConverged, WetModesSettings, check_wet_
 from coupler.wet_modes_output import format_table, write_wet_modes
 
 
-class RemoteAddedMass(RemoteSolver):
-    """The fluid group's added-mass operator."""
-
-    statistics: dict = {}
-
-    def added_mass_loads(self, accelerations):
-        accelerations = np.ascontiguousarray(accelerations, dtype=float)
-        self.postbox.post_all(self.role, "added_mass", {}, {"accelerations": accelerations})
-        msg = self._reply("added_mass_loads")
-        self.statistics = msg.header.get("statistics", {})
-        return msg.arrays["loads"].reshape(accelerations.shape)
-
-    def added_mass_statistics(self) -> dict:
-        return dict(self.statistics)
-
-
-class RemoteWetStructure(RemoteSolver):
-    """The structure's side of the subspace iteration."""
-
-    def wet_modes_start(self, subspace: int):
-        self.postbox.post_all(self.role, "wet_start", {"subspace": int(subspace)})
-        return self._reply("wet_basis").arrays
-
-    def wet_modes_step(self, loads, count: int):
-        self.postbox.post_all(self.role, "wet_step", {"count": int(count)}, {"loads": np.ascontiguousarray(loads)})
-        return self._reply("wet_ritz").arrays
-
-
 def run_wet_modes_job(case, results: Path, conn) -> int:
     postbox = Postbox(conn.channels)
-    fluid = RemoteAddedMass(postbox, "fluid", print)
-    structure = RemoteWetStructure(postbox, "structure", print)
+    fluid = RemoteSolver(postbox, "fluid", print)
+    structure = RemoteSolver(postbox, "structure", print)
     t0 = time.monotonic()
     try:
         check_wet_modes_case(case)

@@ -20,14 +20,20 @@ class VelocityHistory:
         self.v_nm1: np.ndarray | None = None
         self.dt_prev: float | None = None
 
+    def coefficient(self, dt: float) -> float:
+        """d a / d v_new [1/s] of this step's difference formula."""
+        if self.v_nm1 is None:
+            return 1.0 / dt                                      # first step: BDF1
+        w = dt / self.dt_prev
+        return (1 + 2 * w) / ((1 + w) * dt)
+
     def acceleration(self, v_new: np.ndarray, dt: float) -> np.ndarray:
         if self.v_nm1 is None:
             return (v_new - self.v_n) / dt                       # first step: BDF1
         w = dt / self.dt_prev
-        a0 = (1 + 2 * w) / ((1 + w) * dt)
         a1 = -(1 + w) / dt
         a2 = w * w / ((1 + w) * dt)
-        return a0 * v_new + a1 * self.v_n + a2 * self.v_nm1
+        return self.coefficient(dt) * v_new + a1 * self.v_n + a2 * self.v_nm1
 
     def commit(self, v_new: np.ndarray, dt: float) -> None:
         self.v_nm1, self.v_n, self.dt_prev = self.v_n, np.array(v_new, dtype=float), dt
@@ -71,6 +77,9 @@ class VelocityDrivenFluid(FluidSolver):
 
     def added_mass_statistics(self) -> dict:
         return {"cells": 0, "solves": int(self._operator_solves)}
+
+    def acceleration_per_velocity(self) -> float:
+        return self.history.coefficient(self.dt)
 
     def begin_step(self, t: float, dt: float) -> None:
         self.dt = dt

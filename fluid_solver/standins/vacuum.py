@@ -17,6 +17,9 @@ class VacuumFluid(Stateless, FluidSolver):
         """Vacuum: no added mass (wet modes = vacuum modes)."""
         return np.zeros_like(np.asarray(accelerations, dtype=float).reshape(-1, self.n, 6))
 
+    def acceleration_per_velocity(self) -> float:
+        return 0.0          # the loads depend on nothing
+
 
 def build(context: SolverContext) -> VacuumFluid:
     return VacuumFluid()

@@ -49,6 +49,15 @@ class Oscillator(StructureSolver):
         self._trial = (x_new, v_new, a_new)
         return self.kinematics(x_new, v_new)
 
+    def linear_response(self, loads: np.ndarray) -> np.ndarray:
+        """Newmark's d a = d F / (m + dt c / 2 + dt^2 k / 4), d x = dt^2 d a / 4, d v = dt d a / 2."""
+        dt = self.dt
+        da = np.asarray(loads, dtype=float).reshape(-1, 1, 6)[:, :, 0:3] / (
+            self.m + 0.5 * dt * self.c + 0.25 * dt * dt * self.k)
+        out = np.zeros((da.shape[0], 1, 12))
+        out[:, :, 0:3], out[:, :, 6:9] = 0.25 * dt * dt * da, 0.5 * dt * da
+        return out
+
     def commit(self) -> dict:
         self.x, self.v, self.a = self._trial
         energy = 0.5 * self.m * self.v @ self.v + 0.5 * self.k @ (self.x * self.x)

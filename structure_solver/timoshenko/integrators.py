@@ -79,6 +79,11 @@ class Newmark(_Implicit):
         v1 = s.v + dt * ((1 - g) * s.a + g * a1)
         return State(s.t + dt, u1, v1, a1, np.array(f1, float))
 
+    def load_response(self, dt: float, df: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(du, dv) of `step` per change df (ndof, m) of f1: step is affine in f1."""
+        du = self._lu(dt).solve(np.asarray(df, float))
+        return du, (self.gamma / (self.beta * dt)) * du
+
 
 class GeneralizedAlpha(_Implicit):
     def __init__(self, M, C, K, spectral_radius: float = 0.9):
@@ -104,6 +109,11 @@ class GeneralizedAlpha(_Implicit):
         a1 = (u1 - pred) / (b * dt * dt)
         v1 = v_pred + g * dt * a1
         return State(s.t + dt, u1, v1, a1, np.array(f1, float))
+
+    def load_response(self, dt: float, df: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(du, dv) of `step` per change df (ndof, m) of f1: step is affine in f1."""
+        du = self._lu(dt).solve((1 - self.alpha_f) * np.asarray(df, float))
+        return du, (self.gamma / (self.beta * dt)) * du
 
 
 # Fehlberg's 4(5) pair
@@ -179,6 +189,23 @@ class ModalRKF45:
             h *= min(5.0, max(0.2, 0.9 * ratio ** -0.2 if ratio > 0 else 5.0))
         acc = rhs(dt, y)[k:]
         return self._expand(s.t + dt, y[:k], y[k:], acc, f1, h)
+
+    def load_response(self, dt: float, df: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(du, dv) per change df (ndof, m) of f1, exact for the modal equations (the RKF45 steps follow them
+        to their tolerance): a load ramping from 0 to Phi^T df over the step, from rest, per mode by the
+        matrix exponential of the augmented system z = (eta, eta', tau/dt, 1/dt)."""
+        from scipy.linalg import expm
+
+        k = self.omega2.size
+        system = np.zeros((k, 4, 4))
+        system[:, 0, 1] = 1.0
+        system[:, 1, 0] = -self.omega2
+        system[:, 1, 1] = -self.damp
+        system[:, 1, 2] = 1.0            # unit modal load at the step end, linear in time
+        system[:, 2, 3] = 1.0
+        gains = expm(system * dt)[:, 0:2, 3] / dt          # (k, 2): eta, eta' at dt for z0 = (0, 0, 0, 1/dt)
+        p = self.phi.T @ np.asarray(df, float)               # (k, m)
+        return self.phi @ (gains[:, 0:1] * p), self.phi @ (gains[:, 1:2] * p)
 
 
 def make_integrator(beam, name: str, options: dict | None = None):

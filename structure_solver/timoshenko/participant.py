@@ -81,6 +81,15 @@ class TimoshenkoStructure(StructureSolver):
         self._trial = trial
         return self.kinematics(trial)
 
+    def linear_response(self, loads: np.ndarray) -> np.ndarray:
+        """The fluid loads enter f1 node by node, so d kinematics = the integrator's load response."""
+        if self._saved is None:
+            raise RuntimeError("linear_response() before begin_step()")
+        n = self.beam.n_nodes
+        df = np.asarray(loads, dtype=float).reshape(-1, 6 * n).T            # (ndof, m)
+        du, dv = self.integrator.load_response(self._dt, df)
+        return np.concatenate([du.T.reshape(-1, n, 6), dv.T.reshape(-1, n, 6)], axis=2)
+
     def commit(self) -> dict[str, np.ndarray]:
         if self._trial is None:
             raise RuntimeError("commit() without a solve() in this step")

@@ -39,9 +39,12 @@ MALFORMED = {
     "key_of_another_acceleration_method": (
         mutate("{method: aitken, initial_relaxation: 0.5}", "{method: aitken, initial_relaxation: 0.5, filter: qr1}"),
         ["case.yaml:5", "coupling.acceleration.filter", "does not apply to acceleration method 'aitken'"]),
-    "initial_jacobian_without_operator": (
-        mutate("{method: aitken, initial_relaxation: 0.5}", "{method: iqn-ils, initial_jacobian: added_mass}"),
-        ["case.yaml:5", "coupling.acceleration.initial_jacobian", "not implemented yet"]),
+    "initial_jacobian_without_step_response": (
+        mutate("{method: aitken, initial_relaxation: 0.5}", "{method: iqn-ils, initial_jacobian: added_mass}")
+        .replace(OSCILLATOR_CASE[OSCILLATOR_CASE.index("structure:"):OSCILLATOR_CASE.index("output:")],
+                 "structure:\n  solver: prescribed\n  geometry: {points: [[0, 0, 0], [1, 0, 0]], element_length: 0.5}\n"
+                 "  section: {outer_diameter: 0.1}\n  motion: {amplitude: [0.001, 0, 0], frequency: 1.0}\n"),
+        ["case.yaml:5", "coupling.acceleration.initial_jacobian", "structure solver 'prescribed' has none"]),
     "serial_structure_on_two_ranks": (mutate("  solver: oscillator\n", "  solver: oscillator\n  ranks: 2\n"),
                                       ["case.yaml:14", "structure.ranks", "exactly 1 rank"]),
 }
@@ -109,6 +112,6 @@ def test_acceleration_sections_hold_their_own_method_keys_only(write_case):
     iqn = load_case(write_case(mutate("{method: aitken, initial_relaxation: 0.5}",
                                       "{method: iqn-ils, initial_jacobian: none}")))["coupling"]["acceleration"]
     assert iqn == {"method": "iqn-ils", "initial_jacobian": "none", "initial_relaxation": 0.5, "reused_steps": 8,
-                   "filter": "qr2", "filter_limit": 1.0e-3}
+                   "filter": "qr2", "filter_limit": 1.0e-3, "added_mass_modes": 40}
     bare = load_case(write_case(mutate("  acceleration: {method: aitken, initial_relaxation: 0.5}\n", "")))
     assert bare["coupling"]["acceleration"] == {"method": "aitken", "initial_relaxation": 0.5}

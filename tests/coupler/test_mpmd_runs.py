@@ -38,9 +38,14 @@ def run_case(write_case, tmp_path, *overrides, env=None, timeout=120):
     return proc, out, time.monotonic() - t0
 
 
-@pytest.mark.parametrize("method", ["aitken", "iqn-ils"])
+ACCELERATIONS = {"aitken": "{method: aitken}", "iqn-ils": "{method: iqn-ils}",
+                 # the added-mass Jacobian's messages (added_mass, wet_start, linear_response, acceleration_rate)
+                 "iqn-ils-added-mass": "{method: iqn-ils, initial_jacobian: added_mass, added_mass_modes: 3}"}
+
+
+@pytest.mark.parametrize("method", sorted(ACCELERATIONS))
 def test_implicit_oscillator_on_added_mass(write_case, tmp_path, method):
-    proc, out, _ = run_case(write_case, tmp_path, "time.end=5.0", f"coupling.acceleration.method={method}")
+    proc, out, _ = run_case(write_case, tmp_path, "time.end=5.0", f"coupling.acceleration={ACCELERATIONS[method]}")
     assert proc.returncode == 0, proc.stderr
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "completed" and summary["steps"] == 1000
@@ -63,6 +68,10 @@ def test_implicit_oscillator_on_added_mass(write_case, tmp_path, method):
         assert abs(modes[0]["frequency_hz"] - F_EXACT) / F_EXACT < 2e-3       # same budget as above
         assert abs(modes[0]["frequency_hz"] - f) / f < 1e-4                   # agrees with the crossings
     mean = summary["coupling"]["iterations_mean"]
+    if method == "iqn-ils-added-mass":
+        # the Jacobian is exact here (3 DOFs, linear): predictor, Newton step, force confirmed -- every step
+        assert summary["coupling"]["iterations_max"] == 3 and mean == 3.0, summary["coupling"]
+        assert "initial Jacobian: the fluid's added-mass operator on 3 vacuum modes" in (out / "log.txt").read_text()
     # measured: Aitken 4.35, IQN-ILS 3.00 (relative limits 1e-7 force, 1e-8 displacement/velocity)
     assert mean <= (5.0 if method == "aitken" else 3.5), mean
     (tmp_path / f"mean_{method}").write_text(str(mean))
