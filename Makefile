@@ -5,13 +5,16 @@ FSI    := $(VENV)/bin/fsi
 export OMP_NUM_THREADS := 1
 export OPENBLAS_NUM_THREADS := 1
 
-.PHONY: bootstrap demo test test-fast bench clean
+.PHONY: bootstrap demo seed test test-fast bench clean
 
 bootstrap:            ## Debian's numerical stack + .venv with the project (fast no-op when done)
 	@bash tools/bootstrap.sh
 
 demo: bootstrap       ## the spool pluck test: vacuum modes, strip-theory pluck run, frequency table
 	@bash tools/demo.sh
+
+seed: bootstrap       ## the seed experiment: Navier-Stokes pluck of the spool, run or resumed (HOURS), then the table
+	@bash tools/seed.sh
 
 test: bootstrap       ## the whole test suite (unit, MPI integration, verification)
 	$(PY) -m pytest -q tests

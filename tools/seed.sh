@@ -1,0 +1,37 @@
+#!/usr/bin/env bash
+# `make seed`: the seed experiment -- the Navier-Stokes pluck test of the spool
+# (cases/spool_pluck_navier_stokes.yaml, 20 s, 2000 steps, 2 fluid ranks) -- run to its end or resumed from
+# its latest checkpoint, then the frequency table. HOURS on 2 cores: the progress line shows the ETA.
+# Interrupt it any time (Ctrl-C, SIGTERM): the run writes a final checkpoint and the next `make seed`
+# continues from it.
+#   1. vacuum modes of the structure                         fsi modes
+#   2. wet modes with DNV strip theory (C_a with the seabed) fsi modes --wet   (the strip-theory column)
+#   3. the Navier-Stokes pluck run                           fsi run [--restart]
+#   4. the table: vacuum | strip theory wet modes | Navier-Stokes pluck test   fsi postprocess --compare
+set -euo pipefail
+cd "$(dirname "$0")/.."
+FSI=.venv/bin/fsi
+CASE=cases/spool_pluck_navier_stokes.yaml
+STRIP=cases/spool_pluck.yaml
+OUT=${SEED_OUTPUT:-results/seed}
+DNV=(--set fluid.added_mass_coefficient=wall --set fluid.wall_height=0.0 --set fluid.wall_normal=y)
+
+if [ ! -f "$OUT/strip_theory/wet_modes.json" ]; then
+  echo "== 1-2/4 vacuum modes and DNV strip-theory wet modes: fsi modes $STRIP --wet"
+  $FSI modes "$STRIP" --wet "${DNV[@]}" --output "$OUT/strip_theory"
+fi
+
+status=$(python3 -c "import json,sys; print(json.load(open(sys.argv[1])).get('status', ''))" \
+         "$OUT/summary.json" 2>/dev/null || true)
+if [ "$status" = "completed" ]; then
+  echo "== 3/4 the Navier-Stokes pluck run is complete ($OUT/summary.json)"
+elif compgen -G "$OUT/checkpoints/step_*/complete" > /dev/null; then
+  echo "== 3/4 resuming the Navier-Stokes pluck run: fsi run $CASE --restart $OUT"
+  $FSI run "$CASE" --output "$OUT" --restart "$OUT" --set output.postprocess=false
+else
+  echo "== 3/4 the Navier-Stokes pluck run (hours): fsi run $CASE --output $OUT"
+  $FSI run "$CASE" --output "$OUT" --force --set output.postprocess=false
+fi
+
+echo "== 4/4 frequency table: fsi postprocess $OUT --compare $OUT/strip_theory/wet_modes.json"
+$FSI postprocess "$OUT" --compare "$OUT/strip_theory/wet_modes.json"
