@@ -29,10 +29,15 @@ IMMERSED_BOUNDARY_PROPERTIES = {
     "constraint": {"enum": ["no_slip", "no_penetration"], "default": "no_slip",
                    "description": "no_slip: force all velocity components; no_penetration: only the normal one"},
     "operator_rtol": {"type": "number", "exclusiveMinimum": 0.0, "maximum": 0.1, "default": 1.0e-4,
-                      "description": "added-mass operator (`fsi modes --wet`): relative residual of the "
-                                     "normal equations (CGLS) of the impulsive projection"},
+                      "description": "added-mass operator (`fsi modes --wet`, the IQN-ILS Jacobian): relative "
+                                     "residual of the impulsive projection's constraints (the normal "
+                                     "equations' with operator_force_spacing 0)"},
     "operator_max_iterations": {"type": "integer", "minimum": 1, "default": 500,
-                                "description": "added-mass operator: CGLS iterations per right-hand side (two pressure solves each)"},
+                                "description": "added-mass operator: CG iterations per right-hand side (one pressure solve each; CGLS with two when operator_force_spacing is 0)"},
+    "operator_force_spacing": {"type": "number", "minimum": 0, "default": 1.5,
+                               "description": "added-mass operator: side of the patches of Lagrangian points that "
+                                              "share one force unknown, in finest-level grid spacings h (the "
+                                              "constraints stay at every point); 0: one unknown per point"},
     "viscous_forcing": {"enum": ["implicit", "explicit"], "default": "explicit",
                         "description": "implicit: each forcing iteration's velocity change goes through the "
                                        "implicit viscous operator (the force is part of the viscous step); "

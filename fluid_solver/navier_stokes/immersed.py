@@ -154,12 +154,13 @@ class ImmersedNavierStokesParticipant(NavierStokesParticipant):
                                        "fluid.immersed_boundary and a structure with interface nodes")
         if self._added_mass is None:
             from .added_mass import ImpulsiveAddedMass
-            from ..immersed_boundary.case_setup import immersed_boundary_config
+            from ..immersed_boundary.case_setup import finest_spacing, immersed_boundary_config
 
             ib = immersed_boundary_config(self.config)
             self.body.move(self._kin_now)
             self._added_mass = ImpulsiveAddedMass(self.solver, self.body, self._kin_now, ib["operator_rtol"],
-                                                  ib["operator_max_iterations"])
+                                                  ib["operator_max_iterations"],
+                                                  ib["operator_force_spacing"] * finest_spacing(self.config))
         return self._added_mass.loads(accelerations)
 
     def added_mass_statistics(self) -> dict:

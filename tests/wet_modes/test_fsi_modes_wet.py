@@ -61,11 +61,14 @@ def test_navier_stokes_wet_mode_on_two_ranks_equals_the_serial_library_call(tmp_
     assert parallel["fluid"]["ranks"] == 2
     serial = run_wet_modes(load_case(case_file, overrides), None, log=lambda line: None)
     assert np.allclose(parallel["frequencies_hz"], serial.frequencies_hz, rtol=1e-6)
-    # the formula: m = 11.184 kg/m (case file), C_a of the operator's own rigid translation
-    diagonal = serial.modal_added_mass[0, 0]                       # fraction of the modal mass
+    # the formula: m = 11.184 kg/m (case file), C_a of the operator's own. The basis is the degenerate pair
+    # of bending modes (equal vacuum frequencies), so the lowest wet mode belongs to the largest eigenvalue
+    # mu of their modal added-mass matrix (fractions of the modal mass): f_wet / f_vac = 1 / sqrt(1 + mu).
+    # (Its two eigenvalues differ by 4 % at this D/h = 5: the force patches' lattice; docs/wet_modes.md.)
+    mu = np.linalg.eigvalsh(0.5 * (serial.modal_added_mass + serial.modal_added_mass.T)).max()
     ratio = serial.frequency_ratio[0]
-    assert ratio == pytest.approx(1.0 / math.sqrt(1.0 + diagonal), rel=2e-3)
-    c_a = diagonal * 11.184 / (1000.0 * math.pi * 0.1**2 / 4)
+    assert ratio == pytest.approx(1.0 / math.sqrt(1.0 + mu), rel=1e-4)
+    c_a = mu * 11.184 / (1000.0 * math.pi * 0.1**2 / 4)
     assert 1.0 < c_a < 1.5, c_a              # confinement raises it, the coarse IB's thick surface too
 
 

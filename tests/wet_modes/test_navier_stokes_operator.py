@@ -47,7 +47,9 @@ def test_cylinder_in_a_square_box_has_the_potential_flow_added_mass(cylinder16):
     c_x, c_y = -loads[0, :, 0].sum() / displaced, -loads[1, :, 1].sum() / displaced
     assert CIRCUMSCRIBED <= c_x <= INSCRIBED, c_x                 # measured 1.0299
     assert c_y == pytest.approx(c_x, rel=1e-3)                    # the square's symmetry, on 102 points
-    assert abs(loads[0, :, 1].sum()) < 1e-9 * displaced           # no cross-coupling
+    # no cross-coupling, up to the force patches' lattice, which does not share the square's symmetry:
+    # measured 7.1e-5 of the displaced mass (1e-15 with one unknown per point)
+    assert abs(loads[0, :, 1].sum()) < 1e-3 * displaced
     stats = fluid.added_mass_statistics()
     assert stats["right_hand_sides"] == before + 2 and stats["solves"] >= 2 and stats["cells"] == 128 * 128 * 2
     # linear: twice the acceleration, twice the loads; the same answer on every call (a pure function)
