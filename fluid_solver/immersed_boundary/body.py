@@ -99,5 +99,6 @@ class ImmersedBody:
                                      density, self.positions, self.surface, self.interface, kinematics_new)
         if acceleration is not None:
             return ib + internal_fluid_inertia_from_acceleration(self.interface, kinematics_new, acceleration,
-                                                                 density)
-        return ib + internal_fluid_inertia(self.interface, kinematics_old, kinematics_new, dt, density)
+                                                                 density, self.constraint)
+        return ib + internal_fluid_inertia(self.interface, kinematics_old, kinematics_new, dt, density,
+                                           self.constraint)

@@ -11,6 +11,12 @@ outer section (the retracted points' effective surface coincides with it); the c
 interpolated linearly between the nodes, as for the surface points. d/dt is the backward difference
 (kinematics(t + dt) - kinematics(t)) / dt, matching a forcing applied over that step. The internal fluid
 also carries the rotary inertia of the rigid sections, rho A R^2 / 4 (I + t t^T) per length.
+That holds where the forcing holds every velocity component (`no_slip`). With `no_penetration` only the
+normal one is held: the fluid inside a closed section follows its lateral motion (uniform flow meets the
+normal velocity of a translating section), but neither the axial motion nor the axial velocity of a tilting
+section nor the spin of a round one -- nothing pushes it tangentially, so its momentum there does not
+change and no correction applies: the lateral line load only, no moments. (Counting the axial part gave the
+seed spool's in-plane mode, whose top member moves along its axis, a negative added mass: wet/vacuum 1.022.)
 
 Both parts reach the nodes through the beam-surface map (`mapping.BeamSurfaceMap`): the point forces by the
 transpose of the point-velocity map, the internal fluid's momentum rate as a line load (consistent weights
@@ -43,20 +49,21 @@ def immersed_boundary_loads(lagrangian_force: np.ndarray, lagrangian_volume: np.
 
 
 def internal_fluid_inertia(interface, kinematics_old: np.ndarray, kinematics_new: np.ndarray, dt: float,
-                           density: float) -> np.ndarray:
+                           density: float, constraint: str = "no_slip") -> np.ndarray:
     """Loads (n, 6) rho d/dt (momentum of the fluid inside the body) [N, N m], d/dt by the backward
     difference over the step (see module docstring)."""
     rate = (np.asarray(kinematics_new, dtype=np.float64) - np.asarray(kinematics_old, dtype=np.float64)) / dt
     acceleration = np.concatenate([rate[:, KINEMATICS_FIELDS["velocity"]],
                                    rate[:, KINEMATICS_FIELDS["angular_velocity"]]], axis=1)
-    return internal_fluid_inertia_from_acceleration(interface, kinematics_new, acceleration, density)
+    return internal_fluid_inertia_from_acceleration(interface, kinematics_new, acceleration, density, constraint)
 
 
 def internal_fluid_inertia_from_acceleration(interface, kinematics: np.ndarray, acceleration: np.ndarray,
-                                             density: float) -> np.ndarray:
+                                             density: float, constraint: str = "no_slip") -> np.ndarray:
     """Loads (n, 6) [N, N m] of the internal fluid for node accelerations (n, 6): linear [m/s^2] (0:3) and
     angular [rad/s^2] (3:6), e.g. from the fluid's own time-difference formula (SBDF2: a0 v^{n+1} + a1 v^n
-    + a2 v^{n-1}), at the node positions of `kinematics` (n, 12)."""
+    + a2 v^{n-1}), at the node positions of `kinematics` (n, 12). constraint: the forcing's, `no_slip`
+    (the section's fluid moves rigidly with it) or `no_penetration` (laterally only; module docstring)."""
     interface_map = BeamSurfaceMap(interface)
     elements, n = interface_map.elements, interface_map.n_nodes
     _, tangent, length, _, _ = element_geometry(interface_map.node_positions(kinematics), elements)
@@ -76,6 +83,13 @@ def internal_fluid_inertia_from_acceleration(interface, kinematics: np.ndarray, 
         return inertia[:, None] * (alpha_share + axial)
 
     loads = np.zeros((n, LOADS_WIDTH))
+    if constraint == "no_penetration":
+        def lateral(share):
+            return share - np.sum(share * tangent, axis=1)[:, None] * tangent
+
+        loads[:, 0:3] = interface_map.elements_to_nodes(mass[:, None] * lateral(force_a),
+                                                        mass[:, None] * lateral(force_b))
+        return loads
     loads[:, 0:3] = interface_map.elements_to_nodes(mass[:, None] * force_a, mass[:, None] * force_b)
     loads[:, 3:6] = interface_map.elements_to_nodes(section(alpha_a), section(alpha_b))
     return loads

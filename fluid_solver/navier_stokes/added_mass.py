@@ -275,9 +275,10 @@ class ImpulsiveAddedMass:
         s, body = self.solver, self.body
         out = np.zeros_like(accelerations)
         for j, a in enumerate(accelerations):
-            out[j] = (immersed_boundary_loads(self._to_force(unknowns[j]), body.operators.lagrangian_volume, s.rho, body.positions,
-                                              body.surface, body.interface, self.kinematics)
-                      + internal_fluid_inertia_from_acceleration(body.interface, self.kinematics, a, s.rho))
+            out[j] = (immersed_boundary_loads(self._to_force(unknowns[j]), body.operators.lagrangian_volume,
+                                              s.rho, body.positions, body.surface, body.interface, self.kinematics)
+                      + internal_fluid_inertia_from_acceleration(body.interface, self.kinematics, a, s.rho,
+                                                                 body.constraint))
         log.info("added-mass operator: %d right-hand sides, Krylov iterations %s, %d pressure solves, %.2f s",
                  accelerations.shape[0], self.iterations[-accelerations.shape[0]:], self.solves, self.wall_time_s)
         return out

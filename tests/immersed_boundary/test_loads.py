@@ -1,6 +1,7 @@
 """Point forces -> beam-node loads: total force and total moment about any point are preserved exactly
 (round-off relative 1e-12), and the internal-fluid inertia has the right total."""
 import numpy as np
+import pytest
 
 from ib_beams import polyline_beam, straight_beam
 from fluid_solver.immersed_boundary import (StaggeredBox, ImmersedBody, generate_surface,
@@ -97,3 +98,35 @@ def test_internal_inertia_of_a_non_uniform_acceleration_matches_quadrature(rng):
     np.testing.assert_allclose(loads[:, :3].sum(axis=0), force, rtol=1e-12, atol=1e-10)
     np.testing.assert_allclose((np.cross(beam.coordinates, loads[:, :3]) + loads[:, 3:]).sum(axis=0), moment,
                                rtol=1e-12, atol=1e-10)
+
+
+def test_no_penetration_internal_inertia_is_lateral_only(rng):
+    """With only the normal velocity held, the fluid inside follows the sections' lateral motion only: an
+    axial acceleration of a straight pipe and any angular acceleration load nothing, a lateral one
+    rho A L a; on a bent beam the total force is the quadrature of the lateral part of rho A a(xi)."""
+    from fluid_solver.immersed_boundary import internal_fluid_inertia_from_acceleration
+    D, rho = 0.2, 1025.0
+    straight = polyline_beam([[0, 0, 0], [2.0, 0, 0]], 0.25, D)
+    kin = np.zeros((straight.n_nodes, 12))
+    axial_and_spin = np.zeros((straight.n_nodes, 6))
+    axial_and_spin[:, 0], axial_and_spin[:, 3:6] = 3.0, rng.normal(size=(straight.n_nodes, 3))
+    assert np.abs(internal_fluid_inertia_from_acceleration(straight, kin, axial_and_spin, rho,
+                                                           "no_penetration")).max() < 1e-12
+    lateral = np.zeros((straight.n_nodes, 6))
+    lateral[:, 1] = 3.0
+    loads = internal_fluid_inertia_from_acceleration(straight, kin, lateral, rho, "no_penetration")
+    assert loads[:, 1].sum() == pytest.approx(rho * np.pi * D**2 / 4 * 2.0 * 3.0, rel=1e-12)
+    np.testing.assert_array_equal(loads, internal_fluid_inertia_from_acceleration(straight, kin, lateral, rho))
+    bent = polyline_beam([[0, 0, 0], [1.0, 0, 0], [1.0, 0.5, 0.5]], 0.2, D)
+    kin = np.zeros((bent.n_nodes, 12))
+    acc = rng.normal(size=(bent.n_nodes, 6))
+    loads = internal_fluid_inertia_from_acceleration(bent, kin, acc, rho, "no_penetration")
+    e = bent.elements
+    xa, xb = bent.coordinates[e[:, 0]], bent.coordinates[e[:, 1]]
+    length = np.linalg.norm(xb - xa, axis=1)
+    t = (xb - xa) / length[:, None]
+    mean = 0.5 * (acc[e[:, 0], :3] + acc[e[:, 1], :3])
+    lateral_mean = mean - np.sum(mean * t, axis=1)[:, None] * t
+    force = (rho * np.pi * D**2 / 4 * length[:, None] * lateral_mean).sum(axis=0)
+    np.testing.assert_allclose(loads[:, :3].sum(axis=0), force, rtol=1e-12, atol=1e-10)
+    assert np.abs(loads[:, 3:]).max() == 0.0
