@@ -242,7 +242,7 @@ class RemoteSolver:
     def added_mass_loads(self, accelerations):
         accelerations = np.ascontiguousarray(accelerations, dtype=float)
         self.postbox.post_all(self.role, "added_mass", {}, {"accelerations": accelerations})
-        msg = self._reply("added_mass_loads", watch="the added-mass operator")
+        msg = self._reply("added_mass_loads")     # no watchdog: m right-hand sides can take many minutes
         self.statistics = msg.header.get("statistics", {})
         return msg.arrays["loads"].reshape(accelerations.shape)
 
