@@ -46,7 +46,7 @@ def variant(cpd, levels, steps):
     length = case["structure"]["geometry"]["points"][1][2]
     ca, damping = fit_force(t, F[:, 0], 2.0e-4, 0.05, 1000.0, 0.02, length)
     s = fluid.solver
-    cells = s.leaves.n if levels else int(np.prod(s.layout.cells))
+    cells = s.discretisation.cell_counts()["cells"]
     thickness = 2 ** max(levels, 1) // 2        # z cells of the uniform reference (2) -> factor
     return {"levels": levels, "cells": int(cells), "wall_s": round(wall, 2), "step_ms": round(1e3 * wall / steps, 2),
             "C_a": float(ca), "damping": float(damping), "z_factor": thickness}

@@ -13,7 +13,7 @@ JSON line (or a table): unknowns, iterations, per_unknown_s for both and the rat
     python benchmarks/pressure_solve.py --amr [--base 32 16 8] [--levels 2] [--ksp gmres] [--json]
 
 --amr: the composite-grid pressure solve of block-structured AMR on the pipe-like body of
-fluid_solver/navier_stokes/amr/bench.py (cylinder along x in a 4 x 2 x 1 m box, outflow at both x faces,
+benchmarks/amr_pressure.py (cylinder along x in a 4 x 2 x 1 m box, outflow at both x faces,
 walls in y, periodic z). Operator: the flux form -sum_d D_flux,d G_d of CompositeMAC (what the solver
 will assemble; checked against CompositePoisson), solved by the default for levels > 0: a Krylov method
 (GMRES unless --ksp) preconditioned by the composite geometric MG (amr.composite_mg.levels, mode "all",
@@ -37,6 +37,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 if "PETSC_DIR" not in os.environ and glob.glob("/usr/lib/petscdir/petsc3.*/*-real"):
     os.environ["PETSC_DIR"] = sorted(glob.glob("/usr/lib/petscdir/petsc3.*/*-real"))[0]
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))          # amr_pressure (the pipe-like body)
 
 import numpy as np  # noqa: E402
 import scipy.sparse as sp  # noqa: E402
@@ -66,9 +67,9 @@ def ours(n, options, repeat, rtol):
     t0 = time.perf_counter()
     s = NavierStokesSolver(cfg)
     build = time.perf_counter() - t0
-    ks = s.pressure_ksp
+    ks = s.discretisation.pressure_ksp
     b = s.p.duplicate()
-    b.setArray(np.random.default_rng(0).standard_normal(s.layout.n_owned_cells()))
+    b.setArray(np.random.default_rng(0).standard_normal(s.discretisation.layout.n_owned_cells()))
     x = s.p.duplicate()
     t0 = time.perf_counter()
     ks.solve(b, x)                 # first solve includes the preconditioner setup
@@ -133,7 +134,7 @@ def amr(base=(32, 16, 8), n_levels=2, ksp_type="gmres", repeat=3, rtol=1e-8, opt
     unknowns, iterations, solve_s, per_unknown_s, setup times, the true relative residual, MG level sizes."""
     from petsc4py import PETSc
     from fluid_solver.navier_stokes.amr import composite_mg
-    from fluid_solver.navier_stokes.amr.bench import pipe_hierarchy
+    from amr_pressure import pipe_hierarchy
     from fluid_solver.navier_stokes.amr.composite_mac import CompositeMAC
     from fluid_solver.navier_stokes.amr.composite_poisson import CompositePoisson
     from fluid_solver.navier_stokes.amr.leaves import LeafNumbering

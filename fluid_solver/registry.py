@@ -1,9 +1,9 @@
 """The fluid solvers (see coupler/registry.py for the meaning of the entries)."""
 SOLVERS = {
-    "navier_stokes": {"schema": "fluid_solver.navier_stokes.immersed:SCHEMA",
-                      "check": "fluid_solver.navier_stokes.immersed:check",
-                      "build": "fluid_solver.navier_stokes.immersed:build",
-                      "class": "fluid_solver.navier_stokes.immersed:ImmersedNavierStokesParticipant"},
+    "navier_stokes": {"schema": "fluid_solver.navier_stokes.schema:SCHEMA",
+                      "check": "fluid_solver.navier_stokes.schema:check",
+                      "build": "fluid_solver.navier_stokes.participant:build",
+                      "class": "fluid_solver.navier_stokes.participant:NavierStokesParticipant"},
     "strip_theory": {"schema": "fluid_solver.standins.schema:STRIP_THEORY",
                      "build": "fluid_solver.standins.strip_theory:build",
                      "class": "fluid_solver.standins.strip_theory:StripTheoryFluid"},

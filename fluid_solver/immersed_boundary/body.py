@@ -48,8 +48,15 @@ class ImmersedBody:
         self.operator_builds = 0
         self.last_result: ForcingResult | None = None
         # optional (to_unknown, n) per component: the solver's own face numbering (operators.remap_faces),
-        # e.g. the finest level of a refined grid; set it again (and operators = None) after a regrid
+        # e.g. the finest level of a refined grid (`place_on` after a regrid)
         self.face_map = None
+
+    def place_on(self, box: StaggeredBox, face_map=None) -> None:
+        """Use a new grid (after a regrid): its box (the finest level, whose spacing sets dV_L = dA_L h)
+        and face numbering; the operators are rebuilt on the next `move`."""
+        self.box = box
+        self.face_map = face_map
+        self.operators = None
 
     def _inside_domain(self, positions: np.ndarray) -> np.ndarray:
         """(m,) 1.0 for points inside the domain along non-periodic axes, else 0.0 (they cannot be forced)."""

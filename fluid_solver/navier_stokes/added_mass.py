@@ -89,7 +89,7 @@ class ForcePatches:
 
 
 class ImpulsiveAddedMass:
-    """solver: NavierStokesSolver (uniform or refined); body: ImmersedBody already placed (move) at
+    """solver: NavierStokesSolver (either discretisation); body: ImmersedBody already placed (move) at
     `kinematics` (n, 12); rtol: relative residual (of the Galerkin system; of the normal equations with
     one unknown per point), weighted L2; max_iterations: per right-hand side; force_spacing: side [m] of the force patches
     (ForcePatches; 0: one force unknown per point)."""
@@ -107,11 +107,12 @@ class ImpulsiveAddedMass:
         self._point_mask = active[:, None]
         self.patches = ForcePatches.in_cubes(body.positions, self.weights, float(force_spacing))
         s = solver
+        self.grid = solver.discretisation
         self._vec = [v.duplicate() for v in s.u]
         self._tmp = [v.duplicate() for v in s.u]
         self._rhs = s.p.duplicate()
         self._phi = s.p.duplicate()
-        self._frozen = [np.asarray(s.dir_mask[d], dtype=bool).ravel() for d in range(3)]
+        self._frozen = [np.asarray(self.grid.dir_mask[d], dtype=bool).ravel() for d in range(3)]
         self.solves = 0
         self.pressure_iterations = 0
         self.iterations: list[int] = []
@@ -128,25 +129,25 @@ class ImpulsiveAddedMass:
 
     def _project(self) -> None:
         """self._vec <- P self._vec (one pressure solve; the body-free projection of the solver)."""
-        s = self.solver
+        grid = self.grid
         self._rhs.set(0.0)
         for d in range(3):
-            s.D_proj[d].multAdd(self._vec[d], self._rhs, self._rhs)
+            grid.D_proj[d].multAdd(self._vec[d], self._rhs, self._rhs)
         self._rhs.scale(-1.0)
         self._phi.set(0.0)
-        ksp = s.pressure_ksp.ksp
+        ksp = grid.pressure_ksp.ksp
         saved = ksp.getTolerances()
         # the pressure solve need only be a few digits better than the outer CGLS (the time step's 1e-10
         # is for the divergence over thousands of steps); measured on the cylinder: C_a changes by 1e-8
         ksp.setTolerances(rtol=PRESSURE_RTOL_FACTOR * self.rtol)
         try:
-            s.pressure_ksp.solve(self._rhs, self._phi)
+            grid.pressure_ksp.solve(self._rhs, self._phi)
         finally:
             ksp.setTolerances(*saved)
         self.solves += 1
-        self.pressure_iterations += s.pressure_ksp.iterations
+        self.pressure_iterations += grid.pressure_ksp.iterations
         for d in range(3):
-            s.G[d].mult(self._phi, self._tmp[d])
+            grid.G[d].mult(self._phi, self._tmp[d])
             self._vec[d].axpy(-1.0, self._tmp[d])
 
     def apply(self, x: np.ndarray) -> np.ndarray:

@@ -46,18 +46,20 @@ def taylor_green(layout, x0, dx, nu: float, t: float, U: float, k: float):
              np.zeros(int(np.prod(shapes[2])))], p.ravel())
 
 
-def initial_state(spec: dict, layout, x0, x1, dx, nu: float):
+def initial_state(spec: dict, face_counts, n_cells: int, length_x: float, exact_taylor_green):
     """(velocity per component, kinematic pressure, Taylor-Green (U, k) or None) from the case's
-    `initial_condition`. The pressure is non-zero only for Taylor-Green (its exact field)."""
+    `initial_condition`, on face_counts[d] owned faces and n_cells owned cells of any grid.
+    exact_taylor_green(t, U, k) -> (velocity, pressure) is the grid's Taylor-Green field; length_x [m]
+    gives its default wavenumber 2 pi / length_x. The pressure is non-zero only for Taylor-Green."""
     kind = spec.get("type", "rest")
     if kind == "rest":
-        return [np.zeros(layout.n_owned_faces(d)) for d in range(3)], np.zeros(layout.n_owned_cells()), None
+        return [np.zeros(n) for n in face_counts], np.zeros(n_cells), None
     if kind == "uniform":
         U = np.asarray(spec.get("velocity", [0.0, 0.0, 0.0]), dtype=float)
-        return [np.full(layout.n_owned_faces(d), U[d]) for d in range(3)], np.zeros(layout.n_owned_cells()), None
+        return [np.full(n, U[d]) for d, n in enumerate(face_counts)], np.zeros(n_cells), None
     if kind == "taylor_green":
         U = float(spec.get("amplitude", 1.0))
-        k = float(spec.get("wavenumber", 2.0 * np.pi / (x1[0] - x0[0])))
-        vel, p = taylor_green(layout, x0, dx, nu, 0.0, U, k)
+        k = float(spec.get("wavenumber", 2.0 * np.pi / length_x))
+        vel, p = exact_taylor_green(0.0, U, k)
         return vel, p, (U, k)
     raise ValueError(f"initial_condition.type {kind!r}: one of rest, uniform, taylor_green")

@@ -1,81 +1,158 @@
-"""The Navier-Stokes fluid as a coupled participant (`fluid.solver: navier_stokes`).
+"""The Navier-Stokes fluid as a coupled participant (`fluid.solver: navier_stokes`), with an optional
+immersed body.
 
-Wraps `NavierStokesSolver`: `begin_step` saves the state (velocity, pressure, the previous step's
-velocity and advection for SBDF2), every `solve` restores it and takes the step, `commit` keeps it and
-returns the probe rows. This class is the flow without a body: the immersed boundary is added by
-`immersed.ImmersedNavierStokesParticipant` when the case has `fluid.immersed_boundary`. Without that key a
-structure with interface nodes gets zero loads (logged at start-up).
+Wraps the projection stepper (solver.py, on either discretisation): `begin_step` saves its state
+(velocity, pressure, the SBDF2 history), every `solve` restores it and takes the step, `commit` keeps it
+and returns the probe rows. With `fluid.immersed_boundary` and a structure with interface nodes the beam's
+pipe surface is an immersed body; per coupling iteration (a pure function of the saved state and the
+kinematics):
+
+    restore the fluid state (velocity, pressure, SBDF2 history)
+    body.move(kinematics)          # Lagrangian points; J, S rebuilt only when a point moved
+    solver.step(dt)                # the body_forcing hook runs multi-direct forcing on u* (dt_f = 1/a0)
+    loads = -rho sum F_L dV_L  (mapped to the beam nodes)  +  rho d/dt (fluid inside the body)
+
+The internal-fluid inertia is differentiated with the coefficients the step used (the stepper's
+`last_coefficients`: SBDF1 on the first step, variable-step SBDF2 after): the forcing F_L is the
+a0-weighted deficit of that formula, so using another difference (e.g. backward Euler) would leave an
+O(dt) mismatch between the two terms that shows up as spurious damping. Loads are identical on every fluid
+rank (F_L is all-reduced inside the forcing), rank 0's are the ones the coupler receives. On a refined
+grid the refinement follows the body: a regrid between steps (never inside a coupling iteration) every
+`refinement.regrid_interval` steps or when a point has moved past the buffer.
+
+Without an immersed body a structure with interface nodes gets zero loads (logged at start-up). The
+schema and the semantic checks of the section are in schema.py.
 """
 from __future__ import annotations
 
 import logging
+from pathlib import Path
 
 import numpy as np
 
-from coupler.solver_api import LOADS_WIDTH, FluidSolver, InterfaceDescription, SolverContext
+from coupler.solver_api import (KINEMATICS_FIELDS, LOADS_WIDTH, AddedMassUnsupported, FluidSolver,
+                                InterfaceDescription, SolverContext)
 
 log = logging.getLogger(__name__)
 
 
 class NavierStokesParticipant(FluidSolver):
-    def __init__(self, config: dict, comm=None, results_dir=None, fields_interval: int = 0):
-        from .solver import make_solver
+    def __init__(self, config: dict, comm=None, results_dir=None, fields_interval: int = 0, case_dir="."):
+        from .solver import NavierStokesSolver
 
-        self.solver = make_solver(config, comm=comm)
-        self.refined = getattr(self.solver, "supports_refinement", False)
+        self.config = config
+        self.case_dir = case_dir
+        self.results_dir = results_dir
+        self.solver = NavierStokesSolver(config, comm=comm)
         self.fields_interval = int(fields_interval)
         self.writer = None
-        if results_dir is not None and self.fields_interval > 0 and self.solver.rank == 0:
-            from pathlib import Path
-
-            if self.refined:
-                from .amr.output import AMRFieldWriter
-                s = self.solver
-                self.writer = AMRFieldWriter(Path(results_dir) / "fluid", s.hierarchy, s.leaves, s.mac)
-            else:
-                from .fields import FieldWriter
-                self.writer = FieldWriter(Path(results_dir) / "fluid", self.solver.x0, self.solver.dx,
-                                          self.solver.layout.cells)
+        if results_dir is not None and self.fields_interval > 0:
+            self.writer = self.solver.discretisation.field_writer(Path(results_dir) / "fluid")
         self.n_nodes = 0
         self.dt = None
         self._saved = None
         self._stepped = False
         self._pressure_iterations = []
+        # the immersed body (initialize), its committed kinematics at t_n and t_{n-1}, the last solve's
+        self.body = None
+        self.interface = None
+        self._kin_now = None
+        self._kin_prev = None
+        self._kin_trial = None
+        self.slip = []              # per committed step: max slip after the forcing [m/s]
+        self._added_mass = None     # the impulsive-projection operator, built on first use
 
     # -- FluidSolver -------------------------------------------------------------------------------------
     def initialize(self, interface: InterfaceDescription, kinematics: np.ndarray) -> None:
         self.n_nodes = interface.n_nodes
-        if self.n_nodes > 0 and self.solver.rank == 0:
-            log.warning("navier_stokes: no fluid.immersed_boundary in the case; the %d interface nodes "
-                        "receive zero fluid loads", self.n_nodes)
+        self.interface = interface
+        s = self.solver
+        if self.n_nodes > 0 and self.config.get("immersed_boundary") is None:
+            if s.rank == 0:
+                log.warning("navier_stokes: no fluid.immersed_boundary in the case; the %d interface nodes "
+                            "receive zero fluid loads", self.n_nodes)
+        elif self.n_nodes > 0:
+            self._add_body(interface, kinematics)
         self._write_fields()      # the initial state
 
-    def begin_step(self, t: float, dt: float) -> None:
+    def _add_body(self, interface: InterfaceDescription, kinematics: np.ndarray) -> None:
+        from ..immersed_boundary.case_setup import body_for_case, immersed_boundary_config
+        from .immersed_forcing import ImmersedForcing
+
         s = self.solver
-        # refined flow without a body: the vorticity criterion moves the refinement (regions stay)
-        if (self.refined and s.refinement.vorticity_threshold is not None and s._points is None
-                and s.steps > 0 and s.steps % s.refinement.regrid_interval == 0):
-            s.regrid()
+        grid = s.discretisation
+        self.body = body_for_case(self.config, interface, grid.immersed_box(), self.case_dir, comm=s.mpi,
+                                  layout="owned")
+        s.body_forcing = ImmersedForcing(self.body, immersed_boundary_config(self.config)["viscous_forcing"])
+        self._kin_now = np.array(kinematics, dtype=np.float64).reshape(-1, 12)
+        self._follow_body(self._kin_now)            # a refined grid refines around it before the first step
+        self.body.place_on(grid.immersed_box(), grid.immersed_face_map())
+        self.body.move(self._kin_now)
+        if s.rank == 0:
+            log.info("navier_stokes: immersed body of %d Lagrangian points on %d beam nodes (%s, N_f = %d, %s)",
+                     self.body.surface.area.size, self.n_nodes, self.body.kernel.name, self.body.forcing_iterations,
+                     self.body.constraint)
+
+    def _follow_body(self, kinematics) -> bool:
+        """Regrid around the body at `kinematics` (n, 12); on a new grid, put the body on its finest faces
+        (operators rebuilt on its next move). False on a grid that did not change (always on a uniform one)."""
+        from ..immersed_boundary.kinematics import surface_motion
+        positions, _ = surface_motion(self.body.surface, self.interface, kinematics)
+        changed = self.solver.regrid(positions, half_support=self.body.kernel.half_support)
+        if changed:
+            grid = self.solver.discretisation
+            self.body.place_on(grid.immersed_box(), grid.immersed_face_map())
+        return changed
+
+    def begin_step(self, t: float, dt: float) -> None:
+        # regrid only here, between steps: a coupling iteration stays a pure function of the saved state
+        s = self.solver
+        positions = None if self.body is None else self.body.positions
+        if s.discretisation.regrid_due(s.steps, positions):
+            if self.body is None:
+                s.regrid()                     # the vorticity criterion moves the refinement (regions stay)
+            elif self._follow_body(self._kin_now):
+                self.body.move(self._kin_now)
         self.dt = float(dt)
-        self._saved = self.solver.get_state()
+        self._saved = s.get_state()
         self._stepped = False
+        self._kin_trial = None
 
     def solve(self, kinematics: np.ndarray) -> np.ndarray:
+        s = self.solver
         if self._stepped:                     # a coupling iteration: start again from the saved state
-            self.solver.set_state(self._saved)
-        self.solver.step(self.dt)
+            s.set_state(self._saved)
+        if self.body is None:
+            s.step(self.dt)
+            self._stepped = True
+            return np.zeros((self.n_nodes, LOADS_WIDTH))
+        kin = np.array(kinematics, dtype=np.float64).reshape(-1, 12)
+        self.body.move(kin)
+        s.step(self.dt)
         self._stepped = True
-        return np.zeros((self.n_nodes, LOADS_WIDTH))
+        self._kin_trial = kin
+        rates = s.last_coefficients.derivative(kin, self._kin_now, self._kin_prev)
+        acceleration = np.concatenate([rates[:, KINEMATICS_FIELDS["velocity"]],
+                                       rates[:, KINEMATICS_FIELDS["angular_velocity"]]], axis=1)
+        return self.body.loads(s.rho, self._kin_now, kin, self.dt, acceleration=acceleration)
 
     def commit(self) -> dict[str, np.ndarray]:
-        info = self.solver.last_info
+        s = self.solver
+        info = s.last_info
         self._pressure_iterations.append(info.get("pressure_iterations", 0))
         rows = {"fluid/cfl": np.asarray(info.get("cfl", 0.0)),
                 "fluid/pressure_iterations": np.asarray(float(info.get("pressure_iterations", 0)))}
-        for name, (vel, p) in self.solver.probes.sample().items():
+        for name, (vel, p) in s.probes.sample().items():
             rows[f"fluid/probes/{name}/velocity"] = np.asarray(vel, dtype=float)
             rows[f"fluid/probes/{name}/pressure"] = np.asarray(p, dtype=float)
-        if self.fields_interval > 0 and self.solver.steps % self.fields_interval == 0:
+        if self.body is not None:
+            self._kin_prev, self._kin_now = self._kin_now, self._kin_trial
+            result = self.body.last_result
+            slip = result.slip[-1] if result is not None else 0.0
+            self.slip.append(slip)
+            rows["fluid/immersed_boundary/slip"] = np.asarray(float(slip))
+            rows["fluid/immersed_boundary/operator_builds"] = np.asarray(float(self.body.operator_builds))
+        if self.fields_interval > 0 and s.steps % self.fields_interval == 0:
             self._write_fields()
         return rows
 
@@ -86,68 +163,89 @@ class NavierStokesParticipant(FluidSolver):
         if status == "completed" and self.fields_interval > 0 and s.steps % self.fields_interval != 0:
             self._write_fields()
         its = np.asarray(self._pressure_iterations, dtype=float)
-        if self.refined:
-            grid = s.cell_counts()
-            grid["regrids"] = s.regrids
-        else:
-            n = int(np.prod(s.layout.cells))
-            grid = {"levels": 0, "cells": n, "cells_uniform_equivalent": n}
-        return {"fluid_solver": {
+        grid = {**s.discretisation.cell_counts(), "regrids": s.regrids}
+        summary = {"fluid_solver": {
             "steps": s.steps, "cells": grid["cells"], "ranks": s.size,
             "pressure_iterations_mean": float(its.mean()) if its.size else 0.0,
             "time_s": {k: round(v, 3) for k, v in s.timers.items()},
         }, **grid}              # summary.json: fluid {levels, cells, cells_uniform_equivalent, ...}
+        if self.body is not None:
+            slip = np.asarray(self.slip, dtype=float)
+            summary["fluid_solver"]["immersed_boundary"] = {
+                "points": int(self.body.surface.area.size), "operator_builds": int(self.body.operator_builds),
+                "slip_max_m_s": float(slip.max()) if slip.size else 0.0}
+        return summary
+
+    # -- the added-mass operator (added_mass.py) -----------------------------------------------------------
+    def added_mass_loads(self, accelerations: np.ndarray) -> np.ndarray:
+        """Loads for interface accelerations from rest with the body where `initialize` put it: the
+        impulsive projection with the immersed boundary (see added_mass.py)."""
+        if self.body is None:
+            raise AddedMassUnsupported("the navier_stokes added-mass operator needs an immersed body: "
+                                       "fluid.immersed_boundary and a structure with interface nodes")
+        if self._added_mass is None:
+            from ..immersed_boundary.case_setup import finest_spacing, immersed_boundary_config
+            from .added_mass import ImpulsiveAddedMass
+
+            ib = immersed_boundary_config(self.config)
+            self.body.move(self._kin_now)
+            self._added_mass = ImpulsiveAddedMass(self.solver, self.body, self._kin_now, ib["operator_rtol"],
+                                                  ib["operator_max_iterations"],
+                                                  ib["operator_force_spacing"] * finest_spacing(self.config))
+        return self._added_mass.loads(accelerations)
+
+    def added_mass_statistics(self) -> dict:
+        op = self._added_mass
+        cells = self.solver.discretisation.cell_counts()["cells"]
+        if op is None:
+            return {"cells": cells, "solves": 0, "wall_time_s": 0.0}
+        its = np.asarray(op.iterations, dtype=float)
+        return {"cells": cells, "solves": int(op.solves), "right_hand_sides": int(its.size),
+                "cgls_iterations_mean": float(its.mean()) if its.size else 0.0,
+                "pressure_iterations_mean": op.pressure_iterations / max(op.solves, 1),
+                "lagrangian_points": int(self.body.surface.area.size), "constraint": self.body.constraint,
+                "wall_time_s": round(op.wall_time_s, 3)}
 
     # -- checkpoint / restart (this rank's part) --------------------------------------------------------
     def checkpoint(self) -> dict[str, np.ndarray]:
-        s = self.solver.get_state()
-        out = {f"u{d}": s["u"][d] for d in range(3)}
-        out.update(p=s["p"], phi=s["phi"], t=np.array(s["t"]), steps=np.array(s["steps"]),
-                   pressure_iterations=np.asarray(self._pressure_iterations, dtype=float))
-        for key in ("u_prev", "N_prev"):
-            if s[key] is not None:
-                out.update({f"{key}{d}": s[key][d] for d in range(3)})
-        if s["dt_prev"] is not None:
-            out["dt_prev"] = np.array(s["dt_prev"])
-        if self.refined and self.solver._points is not None:
-            out["amr_points"] = self.solver._points      # the hierarchy is rebuilt from them (deterministic)
+        out = self.solver.checkpoint()
+        out["pressure_iterations"] = np.asarray(self._pressure_iterations, dtype=float)
+        if self.body is not None:
+            out.update(ib_kin_now=self._kin_now, ib_slip=np.asarray(self.slip, dtype=float),
+                       ib_operator_builds=np.array(self.body.operator_builds))
+            if self._kin_prev is not None:
+                out["ib_kin_prev"] = self._kin_prev
         return out
 
     def restart(self, arrays: dict[str, np.ndarray]) -> None:
-        def triple(key):
-            return [np.array(arrays[f"{key}{d}"]) for d in range(3)] if f"{key}0" in arrays else None
-
-        if self.refined and "amr_points" in arrays:
-            self.solver.regrid(np.array(arrays["amr_points"]))
-        self.solver.set_state({
-            "u": triple("u"), "p": np.array(arrays["p"]), "phi": np.array(arrays["phi"]),
-            "u_prev": triple("u_prev"), "N_prev": triple("N_prev"),
-            "dt_prev": float(arrays["dt_prev"]) if "dt_prev" in arrays else None,
-            "t": float(arrays["t"]), "steps": int(arrays["steps"])})
+        self.solver.restart(arrays)
         self._pressure_iterations = [int(i) for i in arrays["pressure_iterations"]]
         self._saved, self._stepped = None, False
+        if self.body is not None:
+            grid = self.solver.discretisation
+            self.body.place_on(grid.immersed_box(), grid.immersed_face_map())
+            self._kin_now = np.array(arrays["ib_kin_now"])
+            self._kin_prev = np.array(arrays["ib_kin_prev"]) if "ib_kin_prev" in arrays else None
+            self.slip = [float(x) for x in arrays["ib_slip"]]
+            self.body.move(self._kin_now)          # where the uninterrupted run's body is after its commit
+            self.body.operator_builds = int(arrays["ib_operator_builds"])
 
-    # -- fields ------------------------------------------------------------------------------------------
+    # -- fields: the grid fields and the Lagrangian points -----------------------------------------------
     def _write_fields(self) -> None:
         if self.fields_interval <= 0:
             return
-        if self.refined:
-            s = self.solver
-            gathered = s.gather_leaf_fields()      # collective
-            if self.writer is not None and gathered is not None:
-                from .amr.output import vorticity_magnitude
-                velocity, pressure = gathered
-                self.writer.set_grid(s.hierarchy, s.leaves, s.mac)
-                self.writer.write(s.t, s.steps, {"velocity": velocity, "pressure": pressure,
-                                                 "vorticity_magnitude": vorticity_magnitude(s.leaves, velocity)})
+        s = self.solver
+        s.discretisation.write_fields(self.writer, s.u, s.p, s.rho, s.t, s.steps)     # collective
+        if self.body is None or self.results_dir is None or s.rank != 0 or self.body.positions is None:
             return
-        gathered = self.solver.gather_fields()    # collective
-        if self.writer is not None and gathered is not None:
-            faces, pressure = gathered
-            self.writer.write(self.solver.t, self.solver.steps, faces, pressure)
+        from ..immersed_boundary.output import write_body_vtu
+        folder = Path(self.results_dir) / "fluid"
+        folder.mkdir(parents=True, exist_ok=True)
+        write_body_vtu(folder / f"body_{s.steps:06d}.vtu", self.body, s.rho)
 
 
 def build(context: SolverContext) -> NavierStokesParticipant:
     case = context.case
     return NavierStokesParticipant(case["fluid"], comm=context.comm, results_dir=context.results_dir,
-                                   fields_interval=case.get("output", {}).get("fields_interval", 0))
+                                   fields_interval=case.get("output", {}).get("fields_interval", 0),
+                                   case_dir=context.case_dir)

@@ -56,20 +56,18 @@ class Probes:
         if len(set(self.names)) != len(self.names):
             raise ValueError(f"fluid.probes: duplicate names {self.names}")
         self.points = np.array([p["point"] for p in spec], dtype=float).reshape(-1, 3)
-        lo, hi = solver.grid.x0, solver.grid.x1
+        grid = solver.discretisation
+        lo, hi = grid.x0, grid.x1
         bad = [n for n, x in zip(self.names, self.points) if np.any(x < lo) or np.any(x > hi)]
         if bad:
             raise ValueError(f"fluid.probes {bad} lie outside the domain {lo.tolist()} .. {hi.tolist()}")
         self.mats = []
         if not self.names:
             return
-        lay, PETSc = getattr(solver, "layout", None), solver.PETSc
+        PETSc = solver.PETSc
         n_rows = len(self.names) if solver.rank == 0 else 0
         for d in (0, 1, 2, None):
-            if hasattr(solver, "probe_matrix"):         # refined grid: the finest level holding each probe
-                csr = solver.probe_matrix(self.points, d)
-            else:
-                csr = interpolation_csr(self.points, solver.x0, solver.dx, lay.cells, lay.periodic, d)
+            csr = grid.probe_matrix(self.points, d)
             if solver.rank != 0:
                 csr = csr[:0]
             vec = solver.u[d] if d is not None else solver.p

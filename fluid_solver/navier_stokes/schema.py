@@ -1,4 +1,5 @@
-"""JSON schema of the `fluid` section keys of `solver: navier_stokes` (plain data; no heavy imports).
+"""JSON schema of the `fluid` section keys of `solver: navier_stokes` and its semantic checks (plain data;
+no heavy imports). The registry's schema and check for the solver (fluid_solver/registry.py).
 
 The common keys (solver, ranks, density [kg/m3], viscosity [Pa s]) are added by the coupler.
 """
@@ -86,6 +87,20 @@ _BASE = {
 }
 
 
+_INLET_PROFILE = {
+    "type": "object", "additionalProperties": False, "required": ["x_end", "max_velocity", "walls"],
+    "description": "parabolic channel profile u = 4 U_max (y - y0)(y1 - y)/(y1 - y0)^2, v = w = 0, on the x_min "
+                   "inflow faces and imposed by direct forcing on the faces with x < x_end every step (an "
+                   "entrance zone behind an x_min inflow of the same mean velocity 2 U_max / 3; uniform grids)",
+    "properties": {
+        "x_end": {"type": "number", "description": "faces with x < x_end [m] are forced to the profile"},
+        "max_velocity": {"type": "number", "description": "centre-line velocity U_max [m/s]"},
+        "walls": {"type": "array", "items": {"type": "number"}, "minItems": 2, "maxItems": 2,
+                  "description": "y0, y1 [m] of the channel walls (the profile vanishes there)"},
+    },
+}
+
+
 def _schema() -> dict:
     """The full schema: the keys above plus `immersed_boundary`, whose keys the immersed-boundary library
     defines (fluid_solver.immersed_boundary.case_setup) so the two never disagree."""
@@ -96,10 +111,11 @@ def _schema() -> dict:
     schema = copy.deepcopy(_BASE)
     schema["properties"]["immersed_boundary"] = {
         "type": "object", "additionalProperties": False,
-        "description": "immersed body around the structure (keys accepted; the forcing is not coupled in "
-                       "this version: with a structure the fluid returns zero loads)",
+        "description": "immersed body: the beam's pipe surface forced by multi-direct forcing; loads (force and "
+                       "moment per beam node, with the internal-fluid inertia) go back to the structure",
         "properties": copy.deepcopy(IMMERSED_BOUNDARY_PROPERTIES),
     }
+    schema["properties"]["inlet_profile"] = copy.deepcopy(_INLET_PROFILE)
     return schema
 
 
@@ -157,3 +173,45 @@ def check(case) -> None:
     ic = fluid.get("initial_condition", {})
     if ic.get("type") == "uniform" and "velocity" not in ic:
         raise CaseInputError("initial_condition uniform needs a velocity [m/s]", ("fluid", "initial_condition"))
+    _check_inlet_profile(fluid)
+    if fluid.get("immersed_boundary") is not None:
+        _check_immersed_body(fluid, case["structure"])
+
+
+def _check_inlet_profile(fluid) -> None:
+    """The profile is a uniform-grid option and replaces an x_min inflow of its own mean velocity."""
+    from coupler.case import CaseInputError
+
+    inlet = fluid.get("inlet_profile")
+    if inlet is None:
+        return
+    if (fluid.get("refinement") or {}).get("levels", 0) > 0:
+        raise CaseInputError("inlet_profile is implemented on uniform grids only (refinement.levels: 0)",
+                             ("fluid", "inlet_profile"))
+    face = (fluid.get("boundaries") or {}).get("x_min", "wall")
+    velocity = face.get("velocity") if isinstance(face, dict) and face.get("type") == "inflow" else None
+    mean = 2.0 * inlet["max_velocity"] / 3.0
+    if velocity is None or abs(velocity[0] - mean) > 1e-9 * max(abs(mean), 1e-300) or any(velocity[1:]):
+        raise CaseInputError(f"inlet_profile needs x_min: {{type: inflow, velocity: [{mean:.6g}, 0, 0]}} "
+                             "(the profile's mean velocity, so the zone conserves the flux)",
+                             ("fluid", "boundaries", "x_min"))
+
+
+def _check_immersed_body(fluid, structure) -> None:
+    """An immersed body needs a grid that resolves it at least coarsely."""
+    from coupler.case import CaseInputError
+
+    diameter = (structure.get("section") or {}).get("outer_diameter")
+    if diameter is None:
+        return
+    from fluid_solver.immersed_boundary.case_setup import finest_spacing
+
+    h = finest_spacing(fluid)
+    coating = (structure.get("section") or {}).get("coating") or {}
+    outer = float(diameter) + 2.0 * float(coating.get("thickness", 0.0))
+    # below ~3 cells per diameter the retracted points (0.3 h each side) and the 3-cell kernels of
+    # opposite sides overlap completely: the body is not represented at all
+    if outer / h < 3.0:
+        raise CaseInputError(f"the grid spacing h = {h:.4g} m gives only {outer / h:.2f} cells per pipe "
+                             f"diameter ({outer:.4g} m); the immersed boundary needs at least 3",
+                             ("fluid", "base_cells"))

@@ -1,8 +1,9 @@
 """Interface acceleration from the velocity history, as a fluid would see it.
 
 A fluid that is told velocities, not accelerations, differentiates in time. Second-order backward
-differences (variable-step BDF2, docs/references.md §6, SBDF2) match what the Navier-Stokes solver's SBDF2 does and
-keep the lag out of the added-mass force: a first-order difference (v_{n+1} - v_n)/dt lags by dt/2, which
+differences (variable-step BDF2, BDF1 on the first step: the coefficients of
+fluid_solver/time_discretisation.py, the ones the Navier-Stokes stepper uses) keep the lag out of the
+added-mass force: a first-order difference (v_{n+1} - v_n)/dt lags by dt/2, which
 acts as a negative damping of order m_a w^2 dt / 2 and makes the coupled oscillator grow.
 """
 from __future__ import annotations
@@ -11,29 +12,28 @@ import numpy as np
 
 from coupler.solver_api import FluidSolver, InterfaceDescription
 
+from ..time_discretisation import TimeDiscretisation
+
 
 class VelocityHistory:
     """Committed velocities v_n, v_{n-1} and step sizes; `acceleration(v_new, dt)` for the current step."""
+
+    time = TimeDiscretisation("sbdf2")
 
     def __init__(self, v0: np.ndarray):
         self.v_n = np.array(v0, dtype=float)
         self.v_nm1: np.ndarray | None = None
         self.dt_prev: float | None = None
 
+    def _coefficients(self, dt: float):
+        return self.time.coefficients(dt, None if self.v_nm1 is None else self.dt_prev)
+
     def coefficient(self, dt: float) -> float:
-        """d a / d v_new [1/s] of this step's difference formula."""
-        if self.v_nm1 is None:
-            return 1.0 / dt                                      # first step: BDF1
-        w = dt / self.dt_prev
-        return (1 + 2 * w) / ((1 + w) * dt)
+        """d a / d v_new [1/s] of this step's difference formula (its a0)."""
+        return self._coefficients(dt).a0
 
     def acceleration(self, v_new: np.ndarray, dt: float) -> np.ndarray:
-        if self.v_nm1 is None:
-            return (v_new - self.v_n) / dt                       # first step: BDF1
-        w = dt / self.dt_prev
-        a1 = -(1 + w) / dt
-        a2 = w * w / ((1 + w) * dt)
-        return self.coefficient(dt) * v_new + a1 * self.v_n + a2 * self.v_nm1
+        return self._coefficients(dt).derivative(v_new, self.v_n, self.v_nm1)
 
     def commit(self, v_new: np.ndarray, dt: float) -> None:
         self.v_nm1, self.v_n, self.dt_prev = self.v_n, np.array(v_new, dtype=float), dt

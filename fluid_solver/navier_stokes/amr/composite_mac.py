@@ -71,7 +71,9 @@ class CompositeMAC:
         r = self.faces[d]["rank"]
         return int(np.searchsorted(r, rank, "left")), int(np.searchsorted(r, rank, "right"))
 
-    def _counts(self, l, d):
+    def level_face_counts(self, l, d):
+        """(3,) faces of component d along each axis of level l's whole index space (n + 1 along d unless
+        periodic)."""
         n = self.h.levels[l].cells.copy()
         if not self.cp.periodic[d]:
             n[d] += 1
@@ -81,7 +83,7 @@ class CompositeMAC:
         lev = np.broadcast_to(lev, idx.shape[:1])
         out = np.empty(idx.shape[0], dtype=np.int64)
         for l in np.unique(lev):
-            n = self._counts(int(l), d)
+            n = self.level_face_counts(int(l), d)
             m = lev == l
             out[m] = (idx[m, 0] * n[1] + idx[m, 1]) * n[2] + idx[m, 2]
         return out

@@ -1,6 +1,6 @@
 """Benchmark of the AMR building blocks on a pipe-like body (1 rank), with a same-run reference.
 
-    nice -n 10 python -m fluid_solver.navier_stokes.amr.bench [--base 64 32 16] [--levels 2]
+    nice -n 10 .venv/bin/python benchmarks/amr_pressure.py [--base 64 32 16] [--levels 2]
 
 A cylinder of diameter 0.2 m along x in a 4 x 2 x 1 m box (outflow at both x faces, walls in y,
 periodic z): surface points at the finest spacing, tags (kernel support 1.5 + buffer 2), clustering,
@@ -12,18 +12,22 @@ ratio is what to read, not the absolute time.
 from __future__ import annotations
 
 import argparse
+import sys
 import time
+from pathlib import Path
 
-import numpy as np
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from ..boundary import Boundaries
-from ..linear_solvers import init_petsc, parse_options
-from .composite_mac import CompositeMAC
-from .composite_mg import DEFAULT_PRESSURE_OPTIONS
-from .composite_poisson import CompositePoisson
-from .hierarchy import build_hierarchy
-from .leaves import LeafNumbering
-from .tagging import surface_tags
+import numpy as np  # noqa: E402
+
+from fluid_solver.navier_stokes.amr.composite_mac import CompositeMAC  # noqa: E402
+from fluid_solver.navier_stokes.amr.composite_mg import DEFAULT_PRESSURE_OPTIONS  # noqa: E402
+from fluid_solver.navier_stokes.amr.composite_poisson import CompositePoisson  # noqa: E402
+from fluid_solver.navier_stokes.amr.hierarchy import build_hierarchy  # noqa: E402
+from fluid_solver.navier_stokes.amr.leaves import LeafNumbering  # noqa: E402
+from fluid_solver.navier_stokes.amr.tagging import surface_tags  # noqa: E402
+from fluid_solver.navier_stokes.boundary import Boundaries  # noqa: E402
+from fluid_solver.navier_stokes.linear_solvers import init_petsc, parse_options  # noqa: E402
 
 MG_SOLVERS = {   # composite geometric multigrid (composite_mg.py), coarsest level LU
     "gmres+composite mg (DEFAULT_PRESSURE_OPTIONS)": " ".join(f"-{k} {v}" for k, v in DEFAULT_PRESSURE_OPTIONS.items()),
@@ -73,13 +77,13 @@ def _timed_solve(ksp, b, repeat=3):
 def uniform_reference(n_unknowns):
     """The uniform solver's own pressure solve (CG + geometric MG, rediscretised coarse levels, its
     defaults with rtol 1e-8) on an m^3 cavity with about n_unknowns cells: (cells, (time, its, reason))."""
-    from ..solver import NavierStokesSolver
+    from fluid_solver.navier_stokes import NavierStokesSolver
     m = max(8, int(round(n_unknowns ** (1 / 3))) // 4 * 4)
     s = NavierStokesSolver({"domain": {"lower": [0, 0, 0], "upper": [1, 1, 1]}, "base_cells": [m, m, m],
                             "linear_solvers": {"pressure": "-ksp_rtol 1e-8"}})
     b = s.p.duplicate()
     b.setRandom()
-    ksp = s.pressure_ksp
+    ksp = s.discretisation.pressure_ksp
     best = np.inf
     for _ in range(3):
         x = b.duplicate()
@@ -146,7 +150,7 @@ def main(argv=None):
     print(f"leaf cells {lv.n} vs uniform finest {uniform} ({lv.n / uniform:.3f}); nonzeros/row {A_csr.nnz / lv.n:.1f}")
     print("  ".join(f"{k} {v:.3f} s" for k, v in t.items()),
           f"(assembly {t['poisson assembly'] / lv.n * 1e6:.2f} us/cell)")
-    from ..operators import petsc_matrix
+    from fluid_solver.navier_stokes.operators import petsc_matrix
     A = petsc_matrix(PETSc, PETSc.COMM_WORLD, A_csr, (lv.n, lv.n), (lv.n, lv.n))
     x = lv.centres()
     b = A.createVecLeft()
@@ -160,7 +164,7 @@ def main(argv=None):
         us = ts / lv.n * 1e6
         print(f"{name}: {its} its (reason {reason}), setup {setup:.2f} s, solve {us:.2f} us/unknown = "
               f"{us / ref:.1f} x reference")
-    from .composite_mg import configure_pcmg, levels
+    from fluid_solver.navier_stokes.amr.composite_mg import configure_pcmg, levels
     t0 = time.perf_counter()
     mats, Ps, sizes = levels(h, cp_bounds)
     print(f"composite MG: {len(mats)} levels of {[m.shape[0] for m in mats]} cells, built in "
@@ -177,6 +181,7 @@ def main(argv=None):
         us = ts / lv.n * 1e6
         print(f"{name}: {its} its (reason {reason}), setup {setup:.2f} s, solve {us:.2f} us/unknown = "
               f"{us / ref:.1f} x reference")
+
 
 if __name__ == "__main__":
     main()

@@ -1,22 +1,23 @@
-"""Navier-Stokes on a structured AMR hierarchy: the composite-grid version of `NavierStokesSolver`.
+"""The composite grid of a structured AMR hierarchy: the refined discretisation the projection stepper
+holds (discretisation.py describes what both provide; uniform_grid.py is the uniform one).
 
-Same time step as the uniform solver (solver.py: SBDF2, implicit viscous predictor, incremental projection),
-on the composite grid of `amr/` (docs/amr.md):
+The step itself is the stepper's (solver.py: SBDF2, implicit viscous predictor, incremental projection);
+this module supplies its operators on the composite grid of `amr/` (docs/amr.md):
 
 * unknowns: pressure on the leaf cells (LeafNumbering), face velocities per component (CompositeMAC; at a
   coarse-fine interface the fine faces are the unknowns, the coarse face is their mean);
-* projection: G from CompositeMAC, the flux-form divergence D_flux (sum of outward A u), Poisson
-  -sum_d D_flux,d G_d (= -M of CompositePoisson), so u - G phi / a0 is discretely divergence-free on the
+* projection: G from CompositeMAC, the flux-form divergence D_proj (sum of outward A u), Poisson
+  -sum_d D_proj,d G_d (= -M of CompositePoisson), so u - G phi / a0 is discretely divergence-free on the
   composite grid; preconditioner: the composite multigrid (amr/composite_mg.py) under GMRES (M is not
   symmetric);
 * viscous predictor and advection: per-level stencils whose neighbours come from
   amr/composite_faces.FaceValues (coarse-fine ghosts by cubic/quadratic interpolation, covered faces by
-  restriction); the Barton/TVD face reconstruction is the uniform solver's, vectorised over all faces of
+  restriction); the Barton/TVD face reconstruction is the uniform grid's, vectorised over all faces of
   all levels at once (advection.face_value);
 * one dt for all levels (no subcycling, as IBAMR and incflo);
-* `regrid(points)`: a new hierarchy around the Lagrangian points (and the case's static `regions`), the
-  state moved by the conservative cell transfer and the divergence-preserving face transfer
-  (amr/transfer.py), a projection if the divergence grew, and every operator and KSP rebuilt: only then.
+* `regrid`: a new hierarchy around the Lagrangian points (and the case's static `regions`, and the
+  vorticity), with the conservative cell transfer and the divergence-preserving face transfer
+  (amr/transfer.py) to move the stepper's state, and every operator and KSP rebuilt: only then.
 
 Each rank owns the boxes `balance` gave it (cell-count balanced); vectors and matrices are distributed by
 that ownership (rank-major numbering), so results do not depend on the rank count beyond solver tolerance.
@@ -24,7 +25,7 @@ that ownership (rank-major numbering), so results do not depend on the rank coun
 from __future__ import annotations
 
 import logging
-from types import SimpleNamespace
+from typing import Callable, NamedTuple
 
 import numpy as np
 import scipy.sparse as sp
@@ -40,14 +41,15 @@ from .amr.hierarchy import AMRHierarchy, build_hierarchy
 from .amr.leaves import LeafNumbering
 from .amr.regrid import RefinementConfig
 from .amr.tagging import merge_tags, surface_tags
+from .discretisation import mpi_max
+from .initial_conditions import initial_state
 from .linear_solvers import KrylovSolver
 from .operators import petsc_matrix, poisson_operator
-from .solver import NavierStokesSolver, _mpi_max
 
 log = logging.getLogger(__name__)
 
 #: composite operators are nonsymmetric (coarse-fine ghosts): right-preconditioned GMRES, so the residual
-#: norm is the unpreconditioned one as in the uniform solver
+#: norm is the unpreconditioned one as on the uniform grid
 #: smoother: one SOR sweep (amr/composite_mg.DEFAULT_PRESSURE_OPTIONS, measured 1.6-1.8x the uniform DMDA
 #: multigrid per unknown, docs/amr.md)
 PRESSURE_DEFAULTS = ("-ksp_type gmres -ksp_pc_side right -pc_type mg -mg_levels_ksp_type richardson "
@@ -80,48 +82,61 @@ def region_tags(regions, x0, base_dx, base_cells, levels: int) -> list:
     return out
 
 
-class AMRNavierStokesSolver(NavierStokesSolver):
-    """`NavierStokesSolver` on a refined hierarchy. points: (N, 3) Lagrangian points [m] to refine around
-    (None: only the static `refinement.regions`); `regrid(points)` moves the refinement later."""
+class GridTransfer(NamedTuple):
+    """What a regrid gives the stepper to move its state: faces([3 owned arrays]) -> [3 owned arrays] and
+    cells(owned array) -> owned array, from the old grid's numbering to the new one's; both None when the
+    state is not moved (before the first step: the stepper sets the initial condition again)."""
+    faces: Callable | None
+    cells: Callable | None
 
-    supports_refinement = True
+
+class CompositeGrid:
+    """config: the fluid section with defaults; bounds: Boundaries; points: (N, 3) Lagrangian points [m]
+    to refine around (None: only the static `refinement.regions` and the vorticity); `regrid` moves the
+    refinement later."""
+
     velocity_defaults = VELOCITY_DEFAULTS      # the composite Helmholtz operators are nonsymmetric
 
-    def __init__(self, config: dict, comm=None, body_forcing=None, momentum_source=None, points=None):
-        self._points = None if points is None else np.asarray(points, dtype=float).reshape(-1, 3)
-        self.half_support = 1.5          # IB kernel half-width in finest cells (roma3); set by the IB
-        self.regrids = 0
-        super().__init__(config, comm=comm, body_forcing=body_forcing, momentum_source=momentum_source)
+    def __init__(self, config: dict, bounds, PETSc, comm, points=None):
+        self.config, self.bounds, self.PETSc, self.comm = config, bounds, PETSc, comm
+        mpi = comm.tompi4py()
+        self.mpi, self.rank, self.size = mpi, mpi.Get_rank(), mpi.Get_size()
+        self.points = None if points is None else np.asarray(points, dtype=float).reshape(-1, 3)
+        self.half_support = 1.5          # IB kernel half-width in finest cells (roma3); `regrid` may set it
+        self.refinement = RefinementConfig.from_case(config["refinement"])
+        self.x0 = np.asarray(config["domain"]["lower"], float)
+        self.x1 = np.asarray(config["domain"]["upper"], float)
+        self.hierarchy = self._make_hierarchy()
+        self.dx = self.hierarchy.levels[0].dx           # base spacing [m]
+        self._assemble()
 
     # -- hierarchy ---------------------------------------------------------------------------------------
-    def _make_hierarchy(self):
+    def _make_hierarchy(self, u=None):
+        """The hierarchy around the points, the regions and (with u, the current velocity Vecs) the
+        vorticity."""
         cfg = self.config
         ref = self.refinement
-        lower = np.asarray(cfg["domain"]["lower"], float)
-        upper = np.asarray(cfg["domain"]["upper"], float)
         base = np.asarray(cfg["base_cells"], dtype=np.int64)
-        base_dx = (upper - lower) / base
+        base_dx = (self.x1 - self.x0) / base
         periodic = tuple(self.bounds.periodic)
-        tags = region_tags(ref.regions, lower, base_dx, base, ref.levels)
-        if self._points is not None and self._points.size:
-            near = surface_tags(self._points, lower, base_dx, base, ref.levels, self.half_support,
+        tags = region_tags(ref.regions, self.x0, base_dx, base, ref.levels)
+        if self.points is not None and self.points.size:
+            near = surface_tags(self.points, self.x0, base_dx, base, ref.levels, self.half_support,
                                 ref.buffer_cells, periodic=periodic)
             tags = [merge_tags(a, b) for a, b in zip(tags, near)]
-        if ref.vorticity_threshold is not None and getattr(self, "u", None) is not None:
-            tags = [merge_tags(a, b) for a, b in zip(tags, self._vorticity_tags(ref))]
+        if ref.vorticity_threshold is not None and u is not None:
+            tags = [merge_tags(a, b) for a, b in zip(tags, self._vorticity_tags(ref, u))]
         if ref.levels == 0 or not any(t.shape[0] for t in tags):
-            h = AMRHierarchy.from_boxes(lower, upper, base, [], periodic, n_ranks=self.size)
-        else:
-            h = build_hierarchy(lower, upper, base, tags, ref.efficiency, periodic, self.size,
-                                max_box_size=ref.max_box_size, min_box_size=ref.min_box_size)
-        return h
+            return AMRHierarchy.from_boxes(self.x0, self.x1, base, [], periodic, n_ranks=self.size)
+        return build_hierarchy(self.x0, self.x1, base, tags, ref.efficiency, periodic, self.size,
+                               max_box_size=ref.max_box_size, min_box_size=ref.min_box_size)
 
-    def _vorticity_tags(self, ref) -> list:
+    def _vorticity_tags(self, ref, u) -> list:
         """Tags per level where |curl u| of the current field exceeds refinement.vorticity_threshold [1/s]:
         a leaf of level L < levels tags itself, a finest-level leaf tags its parent (so it stays refined);
         build_hierarchy adds the coarser levels' tags that nesting needs."""
         from .amr.output import vorticity_magnitude
-        velocity = self._all(self.cell_velocity().ravel()).reshape(-1, 3)
+        velocity = self._all(self.cell_velocity(u).ravel()).reshape(-1, 3)
         omega = vorticity_magnitude(self.leaves, velocity)
         hot = omega > ref.vorticity_threshold
         level = self.leaves.level_of()
@@ -140,16 +155,10 @@ class AMRNavierStokesSolver(NavierStokesSolver):
             out.append(merge_tags(*parts))
         return out
 
-    def _build_discretisation(self) -> None:
-        cfg = self.config
-        self.refinement = RefinementConfig.from_case(cfg["refinement"])
-        lower = np.asarray(cfg["domain"]["lower"], float)
-        upper = np.asarray(cfg["domain"]["upper"], float)
-        self.x0 = lower
-        self.grid = SimpleNamespace(x0=lower, x1=upper)
-        self.hierarchy = self._make_hierarchy()
-        self.dx = self.hierarchy.levels[0].dx           # base spacing [m]
-        self._assemble()
+    @property
+    def finest_dx(self) -> np.ndarray:
+        """(3,) grid spacing of the finest level [m]."""
+        return self.hierarchy.levels[-1].dx
 
     def _rank_arg(self):
         return self.rank if self.size > 1 else None
@@ -238,36 +247,35 @@ class AMRNavierStokesSolver(NavierStokesSolver):
                 self.pressure_ksp.options.setdefault("pc_mg_galerkin", "none")
         self.pressure_ksp.set_operator(A, interps, coarse)
 
-    def _after_state_allocated(self) -> None:
-        self.exchange = None
-
     # -- explicit terms ----------------------------------------------------------------------------------
-    def _explicit_state(self):
-        return [self.u[d].getArray(readonly=True).copy() for d in range(3)]
+    def explicit_state(self, u):
+        """What the explicit terms read: the face Vecs u and copies of their owned values."""
+        return u, [u[d].getArray(readonly=True).copy() for d in range(3)]
 
-    def _gathered(self, d: int, c: int):
+    def _gathered(self, d: int, c: int, u):
         M, k, out = self._adv[d][c]
-        M.mult(self.u[c], out)
+        M.mult(u[c], out)
         return out.getArray(readonly=True).reshape(k.shape) + k
 
-    def advection(self, state) -> list:
-        """N_d = -div(u_d u) on every face unknown of every level: the uniform solver's fluxes, with the
+    def advection(self, state, scheme: str) -> list:
+        """N_d = -div(u_d u) on every face unknown of every level: the uniform grid's fluxes, with the
         neighbours from FaceValues (see module docstring)."""
+        u, values = state
         N = []
         for d in range(3):
-            ud = state[d]
-            Y = self._gathered(d, d)
+            ud = values[d]
+            Y = self._gathered(d, d, u)
             flux = {}
             for e in range(3):
                 m2, m1, p1, p2 = Y[4 * e: 4 * e + 4]
                 if e == d:
                     vel_p, vel_m = 0.5 * (ud + p1), 0.5 * (m1 + ud)
                 else:
-                    Z = self._gathered(d, e)
+                    Z = self._gathered(d, e, u)
                     vel_p, vel_m = 0.5 * (Z[0] + Z[1]), 0.5 * (Z[2] + Z[3])
-                flux[(e, 1)] = vel_p * face_value(m1, ud, p1, p2, vel_p, self.scheme)
-                flux[(e, -1)] = vel_m * face_value(m2, m1, ud, p1, vel_m, self.scheme)
-            self._conservative_fluxes(d, ud, Y, flux)
+                flux[(e, 1)] = vel_p * face_value(m1, ud, p1, p2, vel_p, scheme)
+                flux[(e, -1)] = vel_m * face_value(m2, m1, ud, p1, vel_m, scheme)
+            self._conservative_fluxes(d, ud, Y, flux, scheme)
             Nd = np.zeros_like(ud)
             length = self.interface_fluxes[d].length
             for e in range(3):
@@ -275,7 +283,7 @@ class AMRNavierStokesSolver(NavierStokesSolver):
             N.append(Nd)
         return N
 
-    def _conservative_fluxes(self, d: int, ud, Y, flux) -> None:
+    def _conservative_fluxes(self, d: int, ud, Y, flux, scheme: str) -> None:
         """Stretched interface CVs take the coarse-spacing flux on their coarse side; coarse CV faces on an
         interface take the overlap-weighted fine fluxes (amr/composite_fluxes.py). In place on `flux`."""
         fl = self.interface_fluxes[d]
@@ -283,11 +291,11 @@ class AMRNavierStokesSolver(NavierStokesSolver):
         rows = fl.stretch[-1]
         if rows.size:
             vel = 0.5 * (m2[rows] + ud[rows])
-            flux[(d, -1)][rows] = vel * face_value(m4[rows], m2[rows], ud[rows], p2[rows], vel, self.scheme)
+            flux[(d, -1)][rows] = vel * face_value(m4[rows], m2[rows], ud[rows], p2[rows], vel, scheme)
         rows = fl.stretch[1]
         if rows.size:
             vel = 0.5 * (ud[rows] + p2[rows])
-            flux[(d, 1)][rows] = vel * face_value(m2[rows], ud[rows], p2[rows], p4[rows], vel, self.scheme)
+            flux[(d, 1)][rows] = vel * face_value(m2[rows], ud[rows], p2[rows], p4[rows], vel, scheme)
         reflux, vec = self._reflux[d]
         for (e, s_c), (rows, M, covered, out) in reflux.items():
             vec.setArray(flux[(e, -s_c)])            # fine fluxes on the other side of the interface
@@ -295,25 +303,28 @@ class AMRNavierStokesSolver(NavierStokesSolver):
             own = flux[(e, s_c)]
             own[rows] = out.getArray(readonly=True) + (1.0 - covered) * own[rows]
 
-    def cell_velocity(self) -> np.ndarray:
-        """(owned leaf cells, 3) cell-centred velocity [m/s]."""
+    def cell_velocity(self, u) -> np.ndarray:
+        """(owned leaf cells, 3) cell-centred velocity [m/s] of the face Vecs u."""
         out = []
         for d in range(3):
             M, k, vec = self._cell_avg[d]
-            M.mult(self.u[d], vec)
+            M.mult(u[d], vec)
             out.append(vec.getArray(readonly=True) + k)
         return np.stack(out, axis=1)
 
-    def stability_limits(self, state=None) -> dict:
-        rate = np.sum(np.abs(self.cell_velocity()) / self.cell_dx, axis=1)
-        inv = float(self.mpi.allreduce(float(rate.max(initial=0.0)), op=_mpi_max()))
+    def stability_limits(self, u, state, nu: float) -> dict:
+        """Advective limit dt_cfl = 1 / max_leaves(sum_d |u_d| / dx_d) [s] (cell-centred velocity, each
+        leaf's own spacing) and the explicit-diffusion limit of the finest level [s] (informative)."""
+        rate = np.sum(np.abs(self.cell_velocity(u)) / self.cell_dx, axis=1)
+        inv = float(self.mpi.allreduce(float(rate.max(initial=0.0)), op=mpi_max()))
         dt_cfl = np.inf if inv == 0.0 else 1.0 / inv
-        finest = self.hierarchy.levels[-1].dx
-        dt_diff = np.inf if self.nu == 0 else 1.0 / (2.0 * self.nu * float(np.sum(1.0 / finest ** 2)))
+        finest = self.finest_dx
+        dt_diff = np.inf if nu == 0 else 1.0 / (2.0 * nu * float(np.sum(1.0 / finest ** 2)))
         return {"dt_cfl": dt_cfl, "dt_diffusion": dt_diff}
 
-    # -- coordinates, initial conditions, diagnostics ----------------------------------------------------
+    # -- face views, initial conditions ------------------------------------------------------------------
     def face_shape(self, d: int) -> tuple:
+        """(owned face unknowns of component d,): the face arrays are flat on the composite grid."""
         return (self.face_range[d][1] - self.face_range[d][0],)
 
     def face_coordinates(self, d: int):
@@ -323,14 +334,16 @@ class AMRNavierStokesSolver(NavierStokesSolver):
         return xyz[:, 0], xyz[:, 1], xyz[:, 2]
 
     def face_array(self, vec, d: int) -> np.ndarray:
+        """Writable numpy view of a face Vec of component d (flat)."""
         return vec.getArray()
 
     def cell_centres(self) -> np.ndarray:
         lo, hi = self.cell_range
         return self.leaves.centres()[lo:hi]
 
-    def taylor_green(self, t: float, U: float, k: float):
-        decay = np.exp(-2.0 * self.nu * k * k * t)
+    def taylor_green(self, t: float, U: float, k: float, nu: float):
+        """Exact Taylor-Green velocity (owned faces) and kinematic pressure (owned leaves) at t."""
+        decay = np.exp(-2.0 * nu * k * k * t)
         x, y, _ = self.face_coordinates(0)
         u = -U * np.cos(k * (x - self.x0[0])) * np.sin(k * (y - self.x0[1])) * decay
         x, y, _ = self.face_coordinates(1)
@@ -339,44 +352,30 @@ class AMRNavierStokesSolver(NavierStokesSolver):
         p = -0.25 * U * U * (np.cos(2 * k * (c[:, 0] - self.x0[0])) + np.cos(2 * k * (c[:, 1] - self.x0[1]))) * decay ** 2
         return [u, v, np.zeros(self.face_shape(2)[0])], p
 
-    def _set_initial_condition(self, ic: dict):
-        kind = ic.get("type", "rest")
-        nc = self.cell_range[1] - self.cell_range[0]
-        self.tg = None
-        if kind == "rest":
-            vel, p = [np.zeros(self.face_shape(d)[0]) for d in range(3)], np.zeros(nc)
-        elif kind == "uniform":
-            U = np.asarray(ic.get("velocity", [0.0, 0.0, 0.0]), dtype=float)
-            vel, p = [np.full(self.face_shape(d)[0], U[d]) for d in range(3)], np.zeros(nc)
-        elif kind == "taylor_green":
-            U = float(ic.get("amplitude", 1.0))
-            k = float(ic.get("wavenumber", 2.0 * np.pi / (self.grid.x1[0] - self.x0[0])))
-            vel, p = self.taylor_green(0.0, U, k)
-            self.tg = (U, k)
-        else:
-            raise ValueError(f"initial_condition.type {kind!r}: one of rest, uniform, taylor_green")
-        for d in range(3):
-            arr = vel[d].copy()
-            arr[self.dir_mask[d]] = self.dir_val[d][self.dir_mask[d]]
-            self.u[d].setArray(arr)
-        self.p.setArray(p if self.config["projection"] == "incremental" else np.zeros_like(p))
+    def initial_state(self, spec: dict, nu: float):
+        """(velocity per component, kinematic pressure, Taylor-Green (U, k) or None) of `initial_condition`."""
+        faces = [self.face_shape(d)[0] for d in range(3)]
+        cells = self.cell_range[1] - self.cell_range[0]
+        return initial_state(spec, faces, cells, self.x1[0] - self.x0[0],
+                             lambda t, U, k: self.taylor_green(t, U, k, nu))
 
+    # -- diagnostics -------------------------------------------------------------------------------------
     def face_volumes(self, d: int) -> np.ndarray:
         """(owned faces,) control-volume volume [m^3] of each face unknown of component d (the level's cell
         volume; 1.5 x on the stretched interface faces, amr/composite_fluxes.py)."""
         return np.prod(self.face_dx[d], axis=1) * self.interface_fluxes[d].length
 
-    def momentum(self) -> np.ndarray:
+    def momentum(self, u, rho: float) -> np.ndarray:
         """(3,) total momentum rho sum_f V_f u_f [kg m/s] (conserved across levels by the refluxing)."""
-        local = np.array([float(self.face_volumes(d) @ self.u[d].getArray(readonly=True)) for d in range(3)])
+        local = np.array([float(self.face_volumes(d) @ u[d].getArray(readonly=True)) for d in range(3)])
         from mpi4py import MPI
-        return self.rho * self.mpi.allreduce(local, op=MPI.SUM)
+        return rho * self.mpi.allreduce(local, op=MPI.SUM)
 
-    def kinetic_energy(self) -> float:
+    def kinetic_energy(self, u, rho: float) -> float:
         """0.5 rho sum_faces u^2 V_f [J] (V_f = the cell volume of the face's level)."""
-        local = sum(float(np.sum(self.u[d].getArray(readonly=True) ** 2 * self.face_volumes(d))) for d in range(3))
+        local = sum(float(np.sum(u[d].getArray(readonly=True) ** 2 * self.face_volumes(d))) for d in range(3))
         from mpi4py import MPI
-        return 0.5 * self.rho * float(self.mpi.allreduce(local, op=MPI.SUM))
+        return 0.5 * rho * float(self.mpi.allreduce(local, op=MPI.SUM))
 
     def cell_counts(self) -> dict:
         """{levels, cells (leaf cells), cells_per_level, cells_uniform_equivalent (at the finest spacing)}."""
@@ -384,9 +383,6 @@ class AMRNavierStokesSolver(NavierStokesSolver):
         finest = h.levels[-1].cells
         return {"levels": h.n_levels - 1, "cells": int(self.leaves.n), "cells_per_level": h.cell_counts(),
                 "cells_uniform_equivalent": int(np.prod(finest)), "boxes_per_level": [int(l.boxes.shape[0]) for l in h.levels]}
-
-    def padded_velocity(self, vecs=None):
-        raise NotImplementedError("padded patch arrays exist on the uniform grid only")
 
     # -- the immersed boundary on the finest level ----------------------------------------------------------
     def immersed_box(self):
@@ -402,7 +398,7 @@ class AMRNavierStokesSolver(NavierStokesSolver):
         l = self.hierarchy.n_levels - 1
         maps = []
         for d in range(3):
-            counts = self.mac._counts(l, d)
+            counts = self.mac.level_face_counts(l, d)
             lo, hi = self.face_range[d]
 
             def to_unknown(raveled, d=d, counts=counts, lo=lo, hi=hi):
@@ -455,6 +451,37 @@ class AMRNavierStokesSolver(NavierStokesSolver):
             R.append(np.nonzero(~inside)[0][sub.row]); C.append(sub.col); W.append(sub.data)
         return sp.csr_matrix((np.concatenate(W), (np.concatenate(R), np.concatenate(C))), shape=(idx.shape[0], lv.n))
 
+    # -- output ------------------------------------------------------------------------------------------
+    def gather_leaf_fields(self, u, p, rho: float):
+        """(cell velocity (leaves, 3) [m/s], pressure (leaves,) [Pa]) of all leaf cells on rank 0 (None
+        elsewhere). Collective."""
+        vel = self.cell_velocity(u)
+        p = p.getArray(readonly=True).copy()
+        if self.size > 1:
+            vel_all = self.mpi.gather(vel, root=0)
+            p_all = self.mpi.gather(p, root=0)
+            if self.rank != 0:
+                return None
+            vel, p = np.concatenate(vel_all), np.concatenate(p_all)
+        return vel, rho * p
+
+    def field_writer(self, folder):
+        """The per-output HDF5 + XDMF writer of the leaf fields (rank 0; None elsewhere)."""
+        if self.rank != 0:
+            return None
+        from .amr.output import AMRFieldWriter
+        return AMRFieldWriter(folder, self.hierarchy, self.leaves, self.mac)
+
+    def write_fields(self, writer, u, p, rho: float, t: float, steps: int) -> None:
+        """Gather and write the leaf fields on the current hierarchy (collective; `writer` None off rank 0)."""
+        gathered = self.gather_leaf_fields(u, p, rho)
+        if writer is not None and gathered is not None:
+            from .amr.output import vorticity_magnitude
+            velocity, pressure = gathered
+            writer.set_grid(self.hierarchy, self.leaves, self.mac)
+            writer.write(t, steps, {"velocity": velocity, "pressure": pressure,
+                                    "vorticity_magnitude": vorticity_magnitude(self.leaves, velocity)})
+
     # -- regridding --------------------------------------------------------------------------------------
     def _all(self, vec_or_array) -> np.ndarray:
         """The whole (all ranks) vector from this rank's part (rank-major numbering)."""
@@ -463,35 +490,58 @@ class AMRNavierStokesSolver(NavierStokesSolver):
             return np.array(a, dtype=float)
         return np.concatenate(self.mpi.allgather(np.array(a, dtype=float)))
 
-    def regrid(self, points=None) -> bool:
-        """Rebuild the hierarchy around `points` (N, 3) [m] (None: keep the current points); move the state;
-        rebuild operators and KSPs. Returns False (and changes nothing) when the boxes come out the same."""
+    def moved_past_buffer(self, positions) -> bool:
+        """A surface point (positions (N, 3) [m]) moved regrid_fraction * buffer_cells finest cells since
+        the last regrid."""
+        if self.points is None or positions is None or self.points.shape != positions.shape:
+            return False
+        h = float(np.min(self.finest_dx))
+        limit = self.refinement.regrid_fraction * self.refinement.buffer_cells * h
+        return bool(np.max(np.abs(positions - self.points)) > limit)
+
+    def regrid_due(self, steps: int, positions=None) -> bool:
+        """Whether to regrid before step steps + 1: every regrid_interval steps around a body (positions:
+        its surface points now [m]) or when it moved past the buffer; without a body only when the
+        vorticity criterion can move the refinement (the regions stay)."""
+        ref = self.refinement
+        if steps == 0:
+            return False
+        if positions is None:
+            return ref.vorticity_threshold is not None and steps % ref.regrid_interval == 0
+        return steps % ref.regrid_interval == 0 or self.moved_past_buffer(positions)
+
+    def regrid(self, u, points=None, half_support=None, move_state: bool = True):
+        """A new hierarchy around `points` (N, 3) [m] (None: keep the current points; half_support: the
+        IB kernel's half-width in finest cells, None: keep), the current velocity u (face Vecs, for the
+        vorticity criterion). None when the boxes come out the same (nothing changes); otherwise every
+        operator and KSP is rebuilt on the new grid and the `GridTransfer` from the old numbering is
+        returned (without maps when not move_state)."""
         from .amr.transfer import cell_transfer, face_offsets, face_transfer
         if points is not None:
-            self._points = np.asarray(points, dtype=float).reshape(-1, 3)
-        new_h = self._make_hierarchy()
+            self.points = np.asarray(points, dtype=float).reshape(-1, 3)
+        if half_support is not None:
+            self.half_support = float(half_support)
+        new_h = self._make_hierarchy(u)
         old_h = self.hierarchy
         if (new_h.n_levels == old_h.n_levels and all(
                 a.boxes.shape == b.boxes.shape and np.array_equal(a.boxes, b.boxes) and np.array_equal(a.ranks, b.ranks)
                 for a, b in zip(new_h.levels, old_h.levels))):
-            return False
-        if self.steps == 0:
-            # before the first step the state is the initial condition: set it on the new grid exactly.
-            # (Transferring instead would prolong through every new level at once: the stencil of a face
-            # three levels up has ~24^3 entries, which exhausted the memory at 6e5 cells.)
-            self._destroy_operators()
+            return None
+        if not move_state:
+            # (transferring the initial condition instead of setting it again would prolong through every
+            # new level at once: the stencil of a face three levels up has ~24^3 entries, which exhausted
+            # the memory at 6e5 cells)
+            self.destroy()
             self.hierarchy = new_h
             self._assemble()
-            self._reallocate_state()
-            self._set_initial_condition(self.config["initial_condition"])
-            self._after_regrid({"initial": True, "divergence_after": self.max_divergence()})
-            return True
+            return GridTransfer(None, None)
         old_mac, old_leaves = self.mac, self.leaves
         new_leaves = LeafNumbering(new_h)
         new_mac = CompositeMAC(CompositePoisson(new_leaves, self.bounds))
         Tf = face_transfer(old_mac, new_mac)
         Tc = cell_transfer(old_leaves, new_leaves)
         off_new = face_offsets(new_mac)
+        lo_c, hi_c = (int(x) for x in new_leaves.rank_ranges[self.rank])
 
         def faces(arrays):
             full = np.concatenate([self._all(a) for a in arrays])
@@ -502,81 +552,17 @@ class AMRNavierStokesSolver(NavierStokesSolver):
                 out.append(moved[off_new[d] + lo: off_new[d] + hi].copy())
             return out
 
-        lo_c, hi_c = (int(x) for x in new_leaves.rank_ranges[self.rank])
-
         def cells(array):
             return (Tc @ self._all(array))[lo_c:hi_c].copy()
 
-        div_before = self.max_divergence()
-        state = self.get_state()
-        new_state = dict(state)
-        new_state["u"] = faces(state["u"])
-        new_state["p"] = cells(state["p"])
-        new_state["phi"] = cells(state["phi"])
-        for key in ("u_prev", "N_prev"):
-            if state[key] is not None:
-                new_state[key] = faces(state[key])
-        self._destroy_operators()
+        self.destroy()
         self.hierarchy = new_h
         self._assemble()
-        self._reallocate_state()
-        self.set_state(new_state)
-        for d in range(3):                       # the boundary values exactly (prescribed faces)
-            a = self.u[d].getArray()
-            a[self.dir_mask[d]] = self.dir_val[d][self.dir_mask[d]]
-        div_after = self.max_divergence()
-        projected = False
-        if div_after > max(10.0 * div_before, 1e-12 * self._velocity_scale()):
-            self.project_velocity()
-            projected = True
-        self._after_regrid({"divergence_before": div_before, "divergence_transferred": div_after,
-                            "projected": projected, "divergence_after": self.max_divergence()})
-        return True
+        return GridTransfer(faces, cells)
 
-    def _after_regrid(self, info: dict) -> None:
-        from .probes import Probes
-        self.probes = Probes(self, self.config["probes"])
-        self.regrids += 1
-        self.last_regrid = {**info, **self.cell_counts()}
-        if self.rank == 0:
-            log.info("fluid regrid %d at step %d: %d leaf cells (%s per level), divergence after %.2e%s",
-                     self.regrids, self.steps, self.leaves.n, self.hierarchy.cell_counts(),
-                     info["divergence_after"], " (projected)" if info.get("projected") else "")
-
-    def _velocity_scale(self) -> float:
-        umax = max(self.u[d].norm(self.PETSc.NormType.INFINITY) for d in range(3))
-        return max(float(umax) / float(np.min(self.hierarchy.levels[-1].dx)), 1e-300)
-
-    def project_velocity(self) -> int:
-        """Remove the composite divergence of u (a pure projection: p unchanged); returns iterations."""
-        rhs = self.p.duplicate()
-        phi = self.p.duplicate()
-        rhs.set(0.0)
-        for d in range(3):
-            self.D_proj[d].multAdd(self.u[d], rhs, rhs)
-        rhs.scale(-1.0)
-        its = self.pressure_ksp.solve(rhs, phi)
-        tmp = [v.duplicate() for v in self.u]
-        for d in range(3):
-            self.G[d].mult(phi, tmp[d])
-            self.u[d].axpy(-1.0, tmp[d])
-            tmp[d].destroy()
-        rhs.destroy(); phi.destroy()
-        return its
-
-    def _reallocate_state(self) -> None:
-        for v in list(self.u) + [self.p, self.phi, self._rhs_p, self._div] + self._ustar + self._rhs_u + self._tmp_f:
-            v.destroy()
-        self._allocate_vectors()
-
-    def _destroy_operators(self) -> None:
+    def destroy(self) -> None:
+        """Every PETSc object of the current hierarchy."""
         self.pressure_ksp.destroy()
-        for solvers in self._helmholtz.values():
-            for k in solvers:
-                k.matrix.destroy()
-                k.destroy()
-        self._helmholtz.clear()
-        self._helmholtz_used.clear()
         for mats in (self.G, self.D, self.D_proj, self.L):
             for m in mats:
                 m.destroy()
@@ -590,19 +576,3 @@ class AMRNavierStokesSolver(NavierStokesSolver):
             for _, M, _, out in reflux.values():
                 M.destroy(); out.destroy()
         self.poisson.destroy()
-
-    # -- output ------------------------------------------------------------------------------------------
-    def gather_fields(self):
-        raise NotImplementedError("use gather_leaf_fields on a refined grid")
-
-    def gather_leaf_fields(self):
-        """(cell velocity (leaves, 3) [m/s], pressure (leaves,) [Pa]) of all leaf cells on rank 0 (None elsewhere)."""
-        vel = self.cell_velocity()
-        p = self.p.getArray(readonly=True).copy()
-        if self.size > 1:
-            vel_all = self.mpi.gather(vel, root=0)
-            p_all = self.mpi.gather(p, root=0)
-            if self.rank != 0:
-                return None
-            vel, p = np.concatenate(vel_all), np.concatenate(p_all)
-        return vel, self.rho * p
