@@ -5,7 +5,7 @@ import sys
 import numpy as np
 from mpi4py import MPI
 
-from fluid_solver.navier_stokes.amr_solver import AMRNavierStokesSolver
+from fluid_solver.navier_stokes import NavierStokesSolver
 
 out = sys.argv[1]
 cfg = {"domain": {"lower": [0, 0, 0], "upper": [1.0, 1.0, 0.25]}, "base_cells": [16, 16, 4],
@@ -14,7 +14,8 @@ cfg = {"domain": {"lower": [0, 0, 0], "upper": [1.0, 1.0, 0.25]}, "base_cells": 
        "viscosity": 1e-2, "density": 1.0, "initial_condition": {"type": "uniform", "velocity": [1.0, 0.0, 0.0]},
        "refinement": {"levels": 2, "buffer_cells": 2, "regions": [{"lower": [0.1, 0.1, 0.0], "upper": [0.3, 0.4, 0.25]}]}}
 points = np.array([[0.5, 0.5, 0.1], [0.55, 0.52, 0.12]])
-s = AMRNavierStokesSolver(cfg, comm=MPI.COMM_WORLD, points=points)
+s = NavierStokesSolver(cfg, comm=MPI.COMM_WORLD, points=points)
+grid = s.discretisation
 for k in range(6):
     if k == 3:
         s.regrid(points + [0.15, 0.05, 0.0])
@@ -30,13 +31,13 @@ def gathered(values, keys):
 
 data = {}
 for d in range(3):
-    lo, hi = s.face_range[d]
-    keys = np.column_stack([s.mac.faces[d]["level"][lo:hi], s.mac.face_centres(d)[lo:hi]])
+    lo, hi = grid.face_range[d]
+    keys = np.column_stack([grid.mac.faces[d]["level"][lo:hi], grid.mac.face_centres(d)[lo:hi]])
     data[f"u{d}"], data[f"k{d}"] = gathered(s.u[d].getArray().copy(), keys)
-lo, hi = s.cell_range
-keys = np.column_stack([s.leaves.level_of()[lo:hi], s.leaves.centres()[lo:hi]])
+lo, hi = grid.cell_range
+keys = np.column_stack([grid.leaves.level_of()[lo:hi], grid.leaves.centres()[lo:hi]])
 data["p"], data["kp"] = gathered(s.p.getArray().copy(), keys)
-loads = s.hierarchy.rank_cells()
+loads = grid.hierarchy.rank_cells()
 div = s.max_divergence()
 if comm.rank == 0:
-    np.savez(out, loads=loads, divergence=div, leaves=s.leaves.n, **data)
+    np.savez(out, loads=loads, divergence=div, leaves=grid.leaves.n, **data)

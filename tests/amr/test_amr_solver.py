@@ -1,4 +1,4 @@
-"""The composite-grid Navier-Stokes solver (amr_solver.py) and its face operators (amr/composite_faces.py)."""
+"""The projection stepper on the composite grid (composite_grid.py) and its face operators (amr/composite_faces.py)."""
 from __future__ import annotations
 
 import numpy as np
@@ -10,7 +10,6 @@ from fluid_solver.navier_stokes.amr.composite_mac import CompositeMAC
 from fluid_solver.navier_stokes.amr.composite_poisson import CompositePoisson
 from fluid_solver.navier_stokes.amr.hierarchy import AMRHierarchy
 from fluid_solver.navier_stokes.amr.leaves import LeafNumbering
-from fluid_solver.navier_stokes.amr_solver import AMRNavierStokesSolver
 from fluid_solver.navier_stokes.boundary import Boundaries
 from fluid_solver.navier_stokes.solver import NavierStokesSolver
 
@@ -77,8 +76,8 @@ def test_boundary_ghost_rules_match_the_uniform_solver():
     # boundary values in place
     cfg = {"domain": {"lower": [0, 0, 0], "upper": [1, 1, 0.25]}, "base_cells": [8, 6, 2], "boundaries": MIXED,
            "viscosity": 1e-2, "density": 1.0}
-    uni = NavierStokesSolver(dict(cfg))
-    amr = AMRNavierStokesSolver(dict(cfg, refinement={"levels": 1}))   # no body, no regions: one level
+    uni = NavierStokesSolver(dict(cfg)).discretisation
+    amr = NavierStokesSolver(dict(cfg, refinement={"levels": 1})).discretisation   # no body, no regions: one level
     assert amr.hierarchy.n_levels == 1
     rng = np.random.default_rng(3)
     for d in range(3):
@@ -98,7 +97,7 @@ def test_single_level_composite_solver_reproduces_the_uniform_solver():
     cfg = {"domain": {"lower": [0, 0, 0], "upper": [1, 1, 0.25]}, "base_cells": [16, 16, 4], "boundaries": MIXED,
            "viscosity": 1e-2, "density": 1.0, "initial_condition": {"type": "uniform", "velocity": [0.5, 0.1, 0]}}
     uni = NavierStokesSolver(dict(cfg))
-    amr = AMRNavierStokesSolver(dict(cfg, refinement={"levels": 1}))
+    amr = NavierStokesSolver(dict(cfg, refinement={"levels": 1}))
     for _ in range(5):
         uni.step(0.01)
         amr.step(0.01)
@@ -115,14 +114,15 @@ def _translating_taylor_green(n, levels, T=0.25, U0=(1.0, 0.5), scheme="barton")
            "boundaries": PERIODIC, "viscosity": 1e-2, "density": 1.0, "advection": scheme,
            "initial_condition": {"type": "taylor_green", "amplitude": 1.0},
            "refinement": {"levels": levels, "regions": [{"lower": [0.3, 0.2, 0.0], "upper": [0.6, 0.55, 1.0]}]}}
-    s = AMRNavierStokesSolver(cfg) if levels else NavierStokesSolver(cfg)
+    s = NavierStokesSolver(cfg)
+    grid = s.discretisation
     k = 2 * np.pi
 
     def exact(t):
         out = []
         for d in range(3):
-            x, y, _ = s.face_coordinates(d)
-            shape = s.face_shape(d)
+            x, y, _ = grid.face_coordinates(d)
+            shape = grid.face_shape(d)
             xs, ys = x - U0[0] * t, y - U0[1] * t
             decay = np.exp(-2 * s.nu * k * k * t)
             if d == 0:
@@ -145,8 +145,8 @@ def _translating_taylor_green(n, levels, T=0.25, U0=(1.0, 0.5), scheme="barton")
     lo, hi = np.array([0.3, 0.2]) - 3.0 / n, np.array([0.55, 0.55]) + 3.0 / n
     far = 0.0
     for d in range(2):
-        x, y, _ = s.face_coordinates(d)
-        x, y = (np.broadcast_to(c, s.face_shape(d)).ravel() for c in (x, y))
+        x, y, _ = grid.face_coordinates(d)
+        x, y = (np.broadcast_to(c, grid.face_shape(d)).ravel() for c in (x, y))
         out = (x < lo[0]) | (x > hi[0]) | (y < lo[1]) | (y > hi[1])
         far = max(far, np.abs(s.u[d].getArray() - ex[d])[out].max())
     s.far_error = far
@@ -169,7 +169,7 @@ def test_translating_vortex_across_a_refined_box_converges_at_second_order():
             err, s = _translating_taylor_green(n, 1, scheme=scheme)
             e_amr.append(err)
             # discretely divergence-free at solver tolerance (rtol 1e-10) relative to |u| / h_finest
-            assert s.hierarchy.n_levels == 2 and s.max_divergence() < 1e-10 * 1.5 * 2 * n
+            assert s.discretisation.hierarchy.n_levels == 2 and s.max_divergence() < 1e-10 * 1.5 * 2 * n
             err_u, su = _translating_taylor_green(n, 0, scheme=scheme)
             e_uni.append(err_u)
             far.append(s.far_error / su.far_error)
@@ -186,19 +186,20 @@ def test_interface_fluxes_conserve_momentum_across_levels():
     cfg = {"domain": {"lower": [0, 0, 0], "upper": [1.0, 1.0, 0.5]}, "base_cells": [16, 16, 8],
            "boundaries": PERIODIC, "viscosity": 1e-2, "density": 1.0,
            "refinement": {"levels": 2, "regions": [{"lower": [0.3, 0.25, 0.1], "upper": [0.6, 0.5, 0.3]}]}}
-    s = AMRNavierStokesSolver(cfg)
-    assert s.hierarchy.n_levels == 3
+    s = NavierStokesSolver(cfg)
+    grid = s.discretisation
+    assert grid.hierarchy.n_levels == 3
     rng = np.random.default_rng(7)
     for d in range(3):
-        s.u[d].setArray(rng.standard_normal(s.face_shape(d)[0]))
-    N = s.advection(s._explicit_state())
+        s.u[d].setArray(rng.standard_normal(grid.face_shape(d)[0]))
+    N = grid.advection(grid.explicit_state(s.u), s.scheme)
     for d in range(3):
-        assert s.interface_fluxes[d].stretch[-1].size > 0 and s.interface_fluxes[d].unmatched == 0.0
-        V = s.face_volumes(d)
+        assert grid.interface_fluxes[d].stretch[-1].size > 0 and grid.interface_fluxes[d].unmatched == 0.0
+        V = grid.face_volumes(d)
         assert abs(V @ N[d]) < 1e-12 * np.abs(V * N[d]).sum(), d
-        Lu = s.L[d].createVecLeft()
-        s.L[d].mult(s.u[d], Lu)
-        lap = Lu.getArray() + s.L_bc[d]
+        Lu = grid.L[d].createVecLeft()
+        grid.L[d].mult(s.u[d], Lu)
+        lap = Lu.getArray() + grid.L_bc[d]
         assert abs(V @ lap) < 1e-12 * np.abs(V * lap).sum(), d
 
 
@@ -207,11 +208,11 @@ def test_regrid_keeps_the_velocity_divergence_free_and_rebuilds_the_operators():
            "boundaries": PERIODIC, "viscosity": 1e-3, "density": 1.0,
            "initial_condition": {"type": "taylor_green", "amplitude": 1.0}, "refinement": {"levels": 2, "buffer_cells": 2}}
     pts = np.array([[0.3, 0.4, 0.05], [0.35, 0.42, 0.05]])
-    s = AMRNavierStokesSolver(cfg, points=pts)
+    s = NavierStokesSolver(cfg, points=pts)
     s.step(0.005)
-    n0 = s.leaves.n
+    n0 = s.discretisation.leaves.n
     assert s.regrid(pts + [0.3, 0.2, 0.0])
-    assert s.leaves.n > 0 and s.hierarchy.n_levels == 3
+    assert s.discretisation.leaves.n > 0 and s.discretisation.hierarchy.n_levels == 3
     info = s.last_regrid
     assert info["divergence_after"] < 1e-10 and info["divergence_transferred"] < 1e-10
     s.step(0.005)
@@ -228,16 +229,17 @@ def test_vorticity_threshold_refines_where_the_vorticity_is_high():
            "boundaries": PERIODIC, "viscosity": 1e-2, "density": 1.0,
            "initial_condition": {"type": "taylor_green", "amplitude": 1.0},
            "refinement": {"levels": 1, "vorticity_threshold": 0.8 * 2 * k}}
-    s = AMRNavierStokesSolver(cfg)
-    assert s.hierarchy.n_levels == 1                     # nothing to refine before the field exists
+    s = NavierStokesSolver(cfg)
+    grid = s.discretisation
+    assert grid.hierarchy.n_levels == 1                  # nothing to refine before the field exists
     from fluid_solver.navier_stokes.amr.output import vorticity_magnitude
-    omega = vorticity_magnitude(s.leaves, s.cell_velocity())
-    hot = s.leaves.centres()[omega > 0.8 * 2 * k]
+    omega = vorticity_magnitude(grid.leaves, grid.cell_velocity(s.u))
+    hot = grid.leaves.centres()[omega > 0.8 * 2 * k]
     assert hot.shape[0] > 0
     assert s.regrid()
-    assert s.hierarchy.n_levels == 2
-    fine = np.floor((hot - s.x0) / s.hierarchy.levels[1].dx).astype(np.int64)
-    assert s.leaves.in_level(1, fine).all()              # every hot cell is refined
-    assert s.leaves.n < 0.75 * (2 * n) ** 2 * 2           # and not the whole domain
+    assert grid.hierarchy.n_levels == 2
+    fine = np.floor((hot - grid.x0) / grid.hierarchy.levels[1].dx).astype(np.int64)
+    assert grid.leaves.in_level(1, fine).all()           # every hot cell is refined
+    assert grid.leaves.n < 0.75 * (2 * n) ** 2 * 2        # and not the whole domain
     s.step(0.005)
     assert s.max_divergence() < 1e-10 * 1.0 * 2 * n

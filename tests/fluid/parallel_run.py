@@ -23,12 +23,12 @@ def spread_check(out):
     rng = np.random.default_rng(s.rank)
     padded, local_total = [], 0.0
     for d in range(3):
-        lo, shape = s.padded_face_box(d)
+        lo, shape = s.discretisation.padded_face_box(d)
         a = rng.standard_normal(shape)
         keep = np.ones(shape, dtype=bool)
         for ax in range(3):
             idx = np.arange(lo[ax], lo[ax] + shape[ax])
-            inside = (idx >= 0) & (idx <= s.layout.faces(d)[ax] - 1)
+            inside = (idx >= 0) & (idx <= s.discretisation.layout.faces(d)[ax] - 1)
             sh = [1, 1, 1]
             sh[ax] = -1
             keep &= inside.reshape(sh)
@@ -37,7 +37,7 @@ def spread_check(out):
     vecs = [v.duplicate() for v in s.u]
     for v in vecs:
         v.set(0.0)
-    s.add_to_owned(padded, vecs)
+    s.discretisation.add_to_owned(padded, vecs)
     total_padded = MPI.COMM_WORLD.allreduce(local_total)
     total_vec = sum(v.sum() for v in vecs)
     if s.rank == 0:
@@ -68,7 +68,7 @@ def main(out, kind):
     for _ in range(15):
         s.step(0.02)
     probes = s.probes.sample()
-    fields = s.gather_fields()
+    fields = s.discretisation.gather_fields(s.u, s.p, s.rho)
     if s.rank == 0:
         u, v, w = fields[0]
         np.savez(out, u=u, v=v, w=w, p=fields[1],

@@ -19,9 +19,9 @@ def test_prolongation_weights():
 def poisson_iterations(cfg):
     s = NavierStokesSolver(cfg)
     b = s.p.duplicate()
-    b.setArray(np.random.default_rng(0).standard_normal(s.layout.n_owned_cells()))
+    b.setArray(np.random.default_rng(0).standard_normal(s.discretisation.layout.n_owned_cells()))
     x = b.duplicate()
-    return s.pressure_ksp.solve(b, x), s, b, x
+    return s.discretisation.pressure_ksp.solve(b, x), s, b, x
 
 
 @pytest.mark.parametrize("make", [lambda n: cavity_config(n, 100), lambda n: taylor_green_config(n)])
@@ -42,7 +42,7 @@ def test_mg_galerkin_and_gamg_give_the_same_pressure():
         cfg = cavity_config(32, 100)
         cfg["linear_solvers"] = {"pressure": f"{opts} -ksp_rtol 1e-12"}
         _, s, b, x = poisson_iterations(cfg)
-        assert s.pressure_ksp.ksp.getPC().getType() == opts.split()[1]
+        assert s.discretisation.pressure_ksp.ksp.getPC().getType() == opts.split()[1]
         a = x.getArray().copy()
         sols.append(a - a.mean())
     for other in sols[1:]:
@@ -55,7 +55,7 @@ def test_rediscretised_coarse_levels_keep_the_seven_point_stencil():
     bcs["y_min"] = "wall"
     s = NavierStokesSolver(dict(domain={"lower": [0, 0, 0], "upper": [1, 1, 1]}, base_cells=[32, 32, 32],
                                 boundaries=bcs))
-    pc = s.pressure_ksp.ksp.getPC()
+    pc = s.discretisation.pressure_ksp.ksp.getPC()
     assert pc.getType() == "mg" and pc.getMGLevels() == 3          # 32^3 -> 16^3 -> 8^3 (512 cells)
     for level in range(pc.getMGLevels()):
         A = (pc.getMGCoarseSolve() if level == 0 else pc.getMGSmoother(level)).getOperators()[0]
@@ -69,8 +69,8 @@ def test_warm_started_projection_needs_fewer_iterations_than_cold():
     for mode in ("cold", "default"):
         s = NavierStokesSolver(taylor_green_config(64))
         if mode == "cold":
-            solve = s.pressure_ksp.solve
-            s.pressure_ksp.solve = lambda b, x, warm_start=False: solve(b, x, warm_start=False)
+            solve = s.discretisation.pressure_ksp.solve
+            s.discretisation.pressure_ksp.solve = lambda b, x, warm_start=False: solve(b, x, warm_start=False)
         its = []
         for _ in range(30):
             its.append(s.step(1.0 / 64)["pressure_iterations"])
@@ -82,7 +82,7 @@ def test_grids_that_cannot_be_coarsened():
     # 33 x 33 cells: no axis can be halved. The default falls back to GAMG; an explicit -pc_type mg is
     # an input error naming the alternatives
     cfg = cavity_config(33, 100)
-    assert NavierStokesSolver(cfg).pressure_ksp.ksp.getPC().getType() == "gamg"
+    assert NavierStokesSolver(cfg).discretisation.pressure_ksp.ksp.getPC().getType() == "gamg"
     cfg["linear_solvers"] = {"pressure": "-pc_type mg"}
     with pytest.raises(ValueError, match="gamg or hypre"):
         NavierStokesSolver(cfg)

@@ -3,7 +3,7 @@ solved densely (SVD), so a large coarsest level must hand over to GAMG instead o
 import numpy as np
 
 from fluid_solver.navier_stokes import NavierStokesSolver
-from fluid_solver.navier_stokes.solver import MAX_DENSE_COARSE_CELLS
+from fluid_solver.navier_stokes.uniform_grid import MAX_DENSE_COARSE_CELLS
 
 WALLS = {"x_min": "wall", "x_max": "wall", "y_min": "wall", "y_max": {"type": "wall", "velocity": [1, 0, 0]},
          "z_min": "wall", "z_max": "wall"}
@@ -17,12 +17,12 @@ def cavity(cells):
 def test_large_coarsest_level_falls_back_to_gamg():
     s = cavity([30, 30, 25])          # 30 -> 15 and 25 stop: coarsest 15 x 15 x 25 = 5625 cells
     assert 15 * 15 * 25 > MAX_DENSE_COARSE_CELLS
-    assert s.pressure_ksp.options["pc_type"] == "gamg"
+    assert s.discretisation.pressure_ksp.options["pc_type"] == "gamg"
     info = s.step(0.01)
     assert info["pressure_residual"] < 1e-6 and s.max_divergence() < 1e-8
 
 
 def test_even_counts_keep_geometric_multigrid():
     s = cavity([16, 16, 16])
-    assert s.pressure_ksp.options["pc_type"] == "mg"
+    assert s.discretisation.pressure_ksp.options["pc_type"] == "mg"
     assert np.isfinite(s.step(0.01)["pressure_residual"])

@@ -17,8 +17,8 @@ def box(cells=(8, 6, 5), boundaries=None, **extra):
 def randomise(s, seed=0, amplitude=1.0):
     rng = np.random.default_rng(seed)
     for d in range(3):
-        a = amplitude * rng.standard_normal(s.layout.n_owned_faces(d))
-        a[s.dir_mask[d]] = s.dir_val[d][s.dir_mask[d]]
+        a = amplitude * rng.standard_normal(s.discretisation.layout.n_owned_faces(d))
+        a[s.discretisation.dir_mask[d]] = s.discretisation.dir_val[d][s.discretisation.dir_mask[d]]
         s.u[d].setArray(a)
 
 
@@ -68,7 +68,7 @@ def test_channel_outflow_carries_the_inflow_mass_flux():
     s = NavierStokesSolver(box(cells=(12, 6, 2), boundaries=bcs))
     for _ in range(10):
         s.step(0.02)
-    u = s.u[0].getArray().reshape(s.layout.faces(0))
+    u = s.u[0].getArray().reshape(s.discretisation.layout.faces(0))
     assert abs(u[-1].mean() - 1.0) < 1e-12       # discrete mass conservation, exact to rounding
     assert abs(u[0].mean() - 1.0) == 0.0 and np.all(u[0] == 1.0)
     # no-slip walls slow the flow next to them and speed up the core
@@ -82,7 +82,7 @@ def test_moving_lid_drags_the_fluid():
     s = NavierStokesSolver(box(boundaries=bcs, density=1.0, viscosity=0.1))
     for _ in range(5):
         s.step(0.01)
-    u = s.u[0].getArray().reshape(s.layout.faces(0))
+    u = s.u[0].getArray().reshape(s.discretisation.layout.faces(0))
     assert 0.1 < u[1:-1, -1].mean() < 1.0 and np.all(u[0] == 0.0) and np.all(u[-1] == 0.0)
 
 
@@ -91,8 +91,8 @@ def test_petsc_options_from_the_case_reach_the_solvers():
                                                   "velocity": "-ksp_type bcgs -pc_type sor"})
     s = NavierStokesSolver(cfg)
     info = s.step(0.05)
-    assert s.pressure_ksp.ksp.getType() == "gmres" and s.pressure_ksp.ksp.getPC().getType() == "hypre"
-    assert s.pressure_ksp.ksp.getTolerances()[0] == pytest.approx(1e-9)
+    assert s.discretisation.pressure_ksp.ksp.getType() == "gmres" and s.discretisation.pressure_ksp.ksp.getPC().getType() == "hypre"
+    assert s.discretisation.pressure_ksp.ksp.getTolerances()[0] == pytest.approx(1e-9)
     vel = next(iter(s._helmholtz.values()))[0].ksp
     assert vel.getType() == "bcgs" and vel.getPC().getType() == "sor"
     assert info["pressure_iterations"] > 0 and info["pressure_residual"] >= 0.0
@@ -101,11 +101,11 @@ def test_petsc_options_from_the_case_reach_the_solvers():
 def test_helmholtz_setup_is_reused_across_steps():
     s = NavierStokesSolver(taylor_green_config(16))
     s.step(0.05)                                       # SBDF1 start: its own operator
-    first = s._helmholtz_solvers(1.0 / 0.05)
+    first = s.helmholtz_solvers(1.0 / 0.05)
     kept = []
     for _ in range(3):
         s.step(0.05)
-        kept.append(s._helmholtz_solvers(1.5 / 0.05)[0])
+        kept.append(s.helmholtz_solvers(1.5 / 0.05)[0])
     assert kept[0] is kept[1] is kept[2]               # one SBDF2 operator, set up once, for all steps
     assert len(s._helmholtz) == 1 and first[0] not in s._helmholtz.values()   # the start-up one is freed
     s.step(0.04)                                       # variable step: new a0, new operator
@@ -123,8 +123,11 @@ def test_bad_input_is_rejected():
         NavierStokesSolver(box(boundaries={"x_min": "periodic"}))
     with pytest.raises(ValueError, match="unknown type"):
         NavierStokesSolver(box(boundaries={"x_min": "open"}))
-    with pytest.raises(ValueError, match="make_solver"):      # the uniform class does not refine silently
-        NavierStokesSolver(box(refinement={"levels": 1}))
+    with pytest.raises(ValueError, match="refinement.levels > 0"):     # the uniform grid does not refine silently
+        NavierStokesSolver(box(), points=np.zeros((1, 3)))
+    inlet = {"x_end": 0.1, "max_velocity": 1.5, "walls": [0.0, 1.0]}
+    with pytest.raises(ValueError, match="uniform grids only"):
+        NavierStokesSolver(box(refinement={"levels": 1}, inlet_profile=inlet))
 
 
 def test_taylor_green_pressure_incremental():
@@ -146,8 +149,8 @@ def test_body_forcing_hook_acts_on_u_star_before_the_projection():
 
     def forcing(solver, u_star, dt, a0):
         calls.append((dt, a0))
-        ux = solver.face_array(u_star[0], 0)     # numpy view in the owned face-box shape
-        assert ux.shape == solver.owned_face_box(0)[1]
+        ux = solver.discretisation.face_array(u_star[0], 0)     # numpy view, owned face-box shape
+        assert ux.shape == solver.discretisation.owned_face_box(0)[1]
         ux += 2.0 / a0                           # f = 2 m/s^2 along x
         u_star[1].array[:] += 0.1 * np.random.default_rng(len(calls)).standard_normal(u_star[1].getLocalSize())
 

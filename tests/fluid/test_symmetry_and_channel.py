@@ -22,8 +22,8 @@ def tg_in_plane(n, plane, steps=16, nu=0.05):
     def exact(t):
         out = []
         for d in range(3):
-            x = s.face_coordinates(d)
-            shape = s.layout.owned_face_box(d)[1]
+            x = s.discretisation.face_coordinates(d)
+            shape = s.discretisation.layout.owned_face_box(d)[1]
             if d == a:
                 f = -np.cos(x[a]) * np.sin(x[b])
             elif d == b:
@@ -56,7 +56,7 @@ def poiseuille_error(n, walls, f=1.0, nu=1.0, H=1.0):
         s.step(0.1)
     y = (np.arange(n) + 0.5) * H / n
     exact = f / (2 * nu) * y * ((H if walls == "wall" else 2 * H) - y)
-    u = s.u[0].getArray().reshape(s.layout.faces(0))
+    u = s.u[0].getArray().reshape(s.discretisation.layout.faces(0))
     profile = u.mean(axis=(0, 2))
     assert np.abs(u - profile[None, :, None]).max() < 1e-10          # uniform along x and z
     assert np.abs(s.u[1].getArray()).max() < 1e-10
@@ -84,7 +84,7 @@ def test_3d_cavity_keeps_the_mirror_symmetry_about_its_mid_plane():
                     "y_max": {"type": "wall", "velocity": [1, 0, 0]}, "z_min": "wall", "z_max": "wall"}))
     for _ in range(50):
         s.step(0.8 / n)
-    u, v, w = (s.u[d].getArray().reshape(s.layout.faces(d)) for d in range(3))
+    u, v, w = (s.u[d].getArray().reshape(s.discretisation.layout.faces(d)) for d in range(3))
     assert np.abs(u).max() > 0.5 and np.abs(w).max() > 1e-3          # a real 3D flow
     assert np.abs(u - u[:, :, ::-1]).max() < 1e-12
     assert np.abs(v - v[:, :, ::-1]).max() < 1e-12

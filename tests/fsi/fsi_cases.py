@@ -86,7 +86,7 @@ def cylinder_case(cells_per_diameter: int, steps_per_period: int, box_diameters:
 
 def cylinder_participant(cells_per_diameter: int, extra=(), steps_per_period: int = 100):
     """(case, prescribed structure, immersed Navier-Stokes participant) of the oscillating-cylinder case."""
-    from fluid_solver.navier_stokes.immersed import ImmersedNavierStokesParticipant
+    from fluid_solver.navier_stokes.participant import NavierStokesParticipant
 
     case, structure = cylinder_case(cells_per_diameter, steps_per_period, extra=extra)
-    return case, structure, ImmersedNavierStokesParticipant(case["fluid"], case_dir=ROOT)
+    return case, structure, NavierStokesParticipant(case["fluid"], case_dir=ROOT)

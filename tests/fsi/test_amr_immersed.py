@@ -22,12 +22,12 @@ def test_refined_cylinder_gives_the_uniform_grids_added_mass_and_damping():
         L = case["structure"]["geometry"]["points"][1][2]
         results[name] = fit_force(t, F[:, 0], 2.0e-4, 0.05, 1000.0, 0.02, L)
         s = fluid.solver
-        cells = s.leaves.n if name == "refined" else int(np.prod(s.layout.cells))
+        cells = s.discretisation.cell_counts()["cells"]
         results[name] += (cells,)
         if name == "refined":
-            counts = s.cell_counts()
+            counts = s.discretisation.cell_counts()
             assert counts["levels"] == 1 and counts["cells_uniform_equivalent"] == 32768
-            assert fluid.body.operators.shapes[0] == s.face_shape(0)      # forced on the finest faces
+            assert fluid.body.operators.shapes[0] == s.discretisation.face_shape(0)      # forced on the finest faces
     (ca_u, c_u, n_u), (ca_r, c_r, n_r) = results["uniform"], results["refined"]
     assert abs(ca_r / ca_u - 1.0) < 0.01 and abs(c_r / c_u - 1.0) < 0.01, results
     assert n_r <= 0.25 * n_u, results
@@ -80,6 +80,6 @@ def test_regrid_follows_the_body_when_it_moves_a_fraction_of_the_buffer():
         fluid.solve(structure.solve(None))
         fluid.commit()
         structure.commit()
-        moved = np.max(np.abs(fluid.body.positions - fluid.solver._points))
+        moved = np.max(np.abs(fluid.body.positions - fluid.solver.discretisation.points))
         assert moved <= 1.5 * h + 0.26 * h         # at most one step past the trigger: A w dt = 0.251 h
     assert fluid.solver.regrids >= 2

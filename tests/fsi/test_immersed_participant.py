@@ -5,7 +5,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fluid_solver.navier_stokes.immersed import ImmersedNavierStokesParticipant, build
+from fluid_solver.navier_stokes.participant import NavierStokesParticipant, build
 from fsi_cases import cylinder_case, run_prescribed
 from stokes_reference import fit_force, stokes_coefficients
 
@@ -18,7 +18,7 @@ def cylinder(cells_per_diameter, steps_per_period, box_diameters=8.0, extra=()):
 
 def test_coupling_iterations_are_pure_and_loads_conserve_force_and_moment():
     case, structure = cylinder(8, 25, box_diameters=4.0)
-    fluid = ImmersedNavierStokesParticipant(case["fluid"])
+    fluid = NavierStokesParticipant(case["fluid"])
     fluid.initialize(structure.interface(), structure.initial_kinematics())
     dt = case["time"]["dt"]
     rho = case["fluid"]["density"]
@@ -64,7 +64,7 @@ def test_free_stream_a_body_moving_with_a_uniform_stream_feels_no_force():
         f"fluid.boundaries.{f}=periodic" for f in ("x_min", "x_max", "y_min", "y_max")] + [
         "fluid.initial_condition.type=uniform", "fluid.initial_condition.velocity=[0.001, 0.0005, 0.0]"])
     U = np.array([0.001, 0.0005, 0.0])
-    fluid = ImmersedNavierStokesParticipant(case["fluid"])
+    fluid = NavierStokesParticipant(case["fluid"])
     interface = structure.interface()
     kin0 = np.zeros((interface.n_nodes, 12))
     kin0[:, 6:9] = U
@@ -114,7 +114,7 @@ def test_oscillating_cylinder_with_half_cell_retraction_matches_stokes():
     # of the 8D box +1.1..2.1 %, plus the O(h) remainder), damping within 5 %.
     ca_exact, damping_exact = stokes_coefficients(0.02, 0.05, 1.0e-6)
     case, structure = cylinder(16, 100, extra=["fluid.immersed_boundary.retraction=0.5"])
-    fluid = ImmersedNavierStokesParticipant(case["fluid"])
+    fluid = NavierStokesParticipant(case["fluid"])
     t, F = run_prescribed(fluid, structure, 200, case["time"]["dt"])
     ca, damping = fit_force(t, F[:, 0], 2.0e-4, 0.05, 1000.0, 0.02, case["structure"]["geometry"]["points"][1][2])
     assert abs(ca / ca_exact - 1.0) < 0.04, ca

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from fsi_cases import ROOT, cylinder_case, refined_overrides
-from fluid_solver.navier_stokes.immersed import ImmersedNavierStokesParticipant
+from fluid_solver.navier_stokes.participant import NavierStokesParticipant
 
 INSCRIBED, CIRCUMSCRIBED = (16 + 0.25) / (16 - 0.25), (32 + 0.25) / (32 - 0.25)
 
@@ -20,7 +20,7 @@ INSCRIBED, CIRCUMSCRIBED = (16 + 0.25) / (16 - 0.25), (32 + 0.25) / (32 - 0.25)
 def _operator(cells_per_diameter, extra=()):
     case, structure = cylinder_case(cells_per_diameter, 100,
                                     extra=["fluid.immersed_boundary.constraint=no_penetration", *extra])
-    fluid = ImmersedNavierStokesParticipant(case["fluid"], case_dir=ROOT)
+    fluid = NavierStokesParticipant(case["fluid"], case_dir=ROOT)
     fluid.initialize(structure.interface(), structure.initial_kinematics())
     D = case["structure"]["section"]["outer_diameter"]
     displaced = case["fluid"]["density"] * np.pi * D**2 / 4 * case["fluid"]["domain"]["upper"][2]
@@ -87,7 +87,7 @@ def test_a_fluid_without_a_body_has_no_operator():
     from coupler.solver_api import AddedMassUnsupported, InterfaceDescription
 
     case, _ = cylinder_case(8, 100)
-    fluid = ImmersedNavierStokesParticipant(case["fluid"], case_dir=ROOT)
+    fluid = NavierStokesParticipant(case["fluid"], case_dir=ROOT)
     fluid.initialize(InterfaceDescription.empty(), np.zeros((0, 12)))
     with pytest.raises(AddedMassUnsupported, match="immersed body"):
         fluid.added_mass_loads(np.zeros((1, 0, 6)))
