@@ -3,9 +3,9 @@
 # U_max = 1.5 m/s (mean 1.0), nu = 1e-3 m^2/s, Re = U_mean D / nu = 100. Reference: Strouhal number
 # St = f D / U_mean in 0.2950-0.3050 (f: lift frequency), pressure drop 2.46-2.50 Pa.
 # Quasi-2D: z periodic over 2 cells, spanned by the cylinder (structure `prescribed`, zero amplitude).
-# Inflow: the NS `inflow` face is uniform, so the channel gets an entrance zone x in [-0.055, 0) behind a
-# uniform inflow of the mean velocity 1.0 m/s, in which `inlet_profile` forces the parabolic profile every
-# step (fluid/navier_stokes/immersed.py); the benchmark's channel starts at x = 0.
+# Inflow: the `inflow` face is given the mean velocity 1.0 m/s; `inlet_profile` puts the parabola on the
+# inflow faces and forces it every step in an entrance zone x in [-0.055, 0)
+# (fluid_solver/navier_stokes/inlet.py); the benchmark's channel starts at x = 0.
 # Grid: h = 0.41/64 = 6.406e-3 m (D/h = 15.6), 352 x 64 x 2 cells, x from -0.0550 to 2.2 m.
 # dt = 1.5e-3 s (CFL ~0.5 near the cylinder); 8 s: shedding is established after ~3 s.
 # Analysis: benchmarks/verify_schaefer_turek.py (lift frequency from /interface/force_total[:, 1]).

@@ -60,7 +60,7 @@ def multi_direct_forcing(velocities, dt: float, operators: BoxOperators, target_
     velocity_update: optional callable taking the three arrays dt * f of one iteration's spread force and
         returning the three velocity increments to add to u* (default: the increments themselves). A
         solver with an implicit viscous predictor passes (I - dt nu L)^-1 here, so that the forcing is
-        diffused like the rest of the momentum equation (see navier_stokes/immersed.py).
+        diffused like the rest of the momentum equation (see navier_stokes/immersed_forcing.py).
     """
     if iterations < 1:
         raise ValueError("forcing_iterations must be at least 1")

@@ -24,7 +24,7 @@ log = logging.getLogger(__name__)
 
 DEFAULT_OPTIONS = {
     # CG + geometric multigrid on the cell-centred hierarchy (multigrid.py); grids that cannot be coarsened
-    # fall back to GAMG (see NavierStokesSolver). The gamg keys only matter when pc_type is gamg.
+    # fall back to GAMG (see uniform_grid.UniformMAC). The gamg keys only matter when pc_type is gamg.
     "pressure": "-ksp_type cg -pc_type mg -pc_gamg_agg_nsmooths 1 -mg_levels_ksp_type chebyshev "
                 "-mg_levels_pc_type jacobi -ksp_rtol 1e-10 -ksp_norm_type unpreconditioned",
     # the Helmholtz operator I - (nu/a0) L is diagonally dominant: Jacobi-CG converges in a few iterations
