@@ -365,12 +365,6 @@ class CompositeGrid:
         volume; 1.5 x on the stretched interface faces, amr/composite_fluxes.py)."""
         return np.prod(self.face_dx[d], axis=1) * self.interface_fluxes[d].length
 
-    def momentum(self, u, rho: float) -> np.ndarray:
-        """(3,) total momentum rho sum_f V_f u_f [kg m/s] (conserved across levels by the refluxing)."""
-        local = np.array([float(self.face_volumes(d) @ u[d].getArray(readonly=True)) for d in range(3)])
-        from mpi4py import MPI
-        return rho * self.mpi.allreduce(local, op=MPI.SUM)
-
     def kinetic_energy(self, u, rho: float) -> float:
         """0.5 rho sum_faces u^2 V_f [J] (V_f = the cell volume of the face's level)."""
         local = sum(float(np.sum(u[d].getArray(readonly=True) ** 2 * self.face_volumes(d))) for d in range(3))
