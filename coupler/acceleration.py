@@ -236,10 +236,10 @@ def from_case(spec: dict) -> Acceleration:
         return Aitken(spec["initial_relaxation"])
     if method == "iqn-ils":
         jacobian = None
-        if spec["initial_jacobian"] == "added_mass":
+        if spec["initial_jacobian"] != "none":
             from coupler.interface_jacobian import AddedMassJacobian
 
-            jacobian = AddedMassJacobian(spec["added_mass_modes"])
+            jacobian = AddedMassJacobian(spec["added_mass_modes"], spec["initial_jacobian"])
         return IQNILS(spec["initial_relaxation"], spec["reused_steps"], spec["filter"], spec["filter_limit"],
                       jacobian)
     raise ValueError(f"unknown acceleration {method!r}")

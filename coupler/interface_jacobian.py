@@ -22,15 +22,16 @@ import numpy as np
 from coupler.solver_api import KINEMATICS_WIDTH, LOADS_WIDTH
 
 VELOCITY_ROWS = slice(6, 12)     # linear and angular velocity in a kinematics row (coupler/solver_api.py)
-#: eigenvalues of G below this fraction of the largest are dropped (shapes the fluid does not load)
+#: eigenvalues of G below this fraction of the largest in size are dropped (shapes the fluid does not load)
 RANK_FLOOR = 1.0e-10
 
 
 class AddedMassJacobian:
     """R'^-1 from the added-mass operator: `set_operator` once, `set_response` per dt, `kappa` per step."""
 
-    def __init__(self, modes: int):
+    def __init__(self, modes: int, source: str = "added_mass"):
         self.modes = int(modes)         # basis size asked of the structure
+        self.source = source            # "added_mass" (the fluid's operator) | "fluid_step" (its measured step)
         self.A = None                   # (6n, m) M_a B [N per (m/s^2) ...]
         self.G_inv = None               # (m, m) pseudo-inverse of B^T A [1/kg]
         self.responses: dict[float, np.ndarray] = {}   # dt -> U (12n, m)
@@ -52,11 +53,12 @@ class AddedMassJacobian:
         scale = max(np.abs(G).max(), 1e-300)
         asymmetry = float(np.abs(G - G.T).max() / scale)
         lam, Q = np.linalg.eigh(0.5 * (G + G.T))
-        keep = lam > RANK_FLOOR * max(lam.max(), 0.0)
+        # a measured step response need not be an added mass (positive): keep what is not noise
+        keep = np.abs(lam) > RANK_FLOOR * np.abs(lam).max(initial=0.0)
         self.A = A
         self.G_inv = (Q[:, keep] / lam[keep]) @ Q[:, keep].T
         self.responses.clear()
-        return {"rank": int(keep.sum()), "basis": m, "largest_modal_added_mass": float(lam.max(initial=0.0)),
+        return {"rank": int(keep.sum()), "basis": m, "largest_modal_added_mass": float(lam[np.argmax(np.abs(lam))]) if lam.size else 0.0,
                 "asymmetry": asymmetry}
 
     def response_loads(self) -> np.ndarray:

@@ -49,11 +49,13 @@ ACCELERATION_KEYS = {
                    "description": "iqn-ils: drop nearly dependent columns of V (preCICE's QR1/QR2)"},
         "filter_limit": {"type": "number", "exclusiveMinimum": 0, "maximum": 1, "default": 1.0e-3,
                          "description": "iqn-ils: filter threshold"},
-        "initial_jacobian": {"enum": ["none", "added_mass"], "default": "none",
+        "initial_jacobian": {"enum": ["none", "added_mass", "fluid_step"], "default": "none",
                              "description": "iqn-ils: none relaxes the residual outside the secants' span by "
                                             "initial_relaxation; added_mass gives it a Newton step with the "
-                                            "Jacobian the fluid's added-mass operator implies (the fluid and "
-                                            "the structure must support it; docs/design.md §6.4)"},
+                                            "Jacobian the fluid's added-mass operator implies, fluid_step with "
+                                            "the fluid's step response measured on the same modes at the first "
+                                            "step (the structure, and for added_mass the fluid, must support "
+                                            "it; docs/design.md §6.4)"},
         "added_mass_modes": {"type": "integer", "minimum": 1, "maximum": 1000, "default": 40,
                              "description": "iqn-ils with initial_jacobian added_mass: vacuum modes on which "
                                             "the fluid's operator is sampled at start (one added-mass solve "
@@ -218,7 +220,7 @@ def check_semantics(data: dict, error) -> None:
     for role in ("fluid", "structure"):
         if registry.solver_is_serial(role, data[role]["solver"]) and data[role]["ranks"] != 1:
             raise error((role, "ranks"), f"this {role} solver runs on exactly 1 rank")
-    if coupling["acceleration"].get("initial_jacobian") == "added_mass":
+    if coupling["acceleration"].get("initial_jacobian", "none") != "none":
         check_added_mass_jacobian(data, error)
     data["output"].setdefault("dir", f"results/{data.get('case', 'case')}")
 
@@ -228,10 +230,11 @@ def check_added_mass_jacobian(data: dict, error) -> None:
     linearised step response (solver capabilities the registry can tell before launch)."""
     key = ("coupling", "acceleration", "initial_jacobian")
     fluid = registry.solver_class("fluid", data["fluid"]["solver"])
-    if fluid is not None and not fluid.supports_added_mass():
-        raise error(key, f"added_mass needs the fluid's added-mass operator, and the fluid solver "
+    source = data["coupling"]["acceleration"]["initial_jacobian"]
+    if fluid is not None and not fluid.supports_added_mass():      # fluid_step needs acceleration_per_velocity
+        raise error(key, f"{source} needs the fluid's added-mass operator, and the fluid solver "
                          f"{data['fluid']['solver']!r} has none (use none)")
     structure = registry.solver_class("structure", data["structure"]["solver"])
     if structure is not None and not (structure.supports_wet_modes() and structure.supports_linear_response()):
-        raise error(key, f"added_mass needs the structure's vacuum modes and step response, and the structure "
+        raise error(key, f"{source} needs the structure's vacuum modes and step response, and the structure "
                          f"solver {data['structure']['solver']!r} has none (use none)")

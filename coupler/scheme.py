@@ -71,7 +71,7 @@ class CouplingScheme:
         self.acceleration.begin_step(self.kinematics_last, dt)
         jacobian = getattr(self.acceleration, "jacobian", None)
         if jacobian is not None:
-            self.prepare_jacobian(jacobian, fluid, structure, dt)
+            self.prepare_jacobian(jacobian, fluid, structure, dt, x)
         loads_prev = self.loads_last
         omegas = []
         for k in range(1, self.max_iterations + 1):
@@ -104,14 +104,36 @@ class CouplingScheme:
         self.kinematics_last, self.loads_last = x_tilde, loads
         return StepResult(k, converged, measures, loads, x_tilde, omegas)
 
-    def prepare_jacobian(self, jacobian, fluid, structure, dt: float) -> None:
-        """The added-mass Jacobian's data (coupler/interface_jacobian.py): the fluid's operator on the
-        structure's first vacuum modes once per run, the structure's response to it once per step size."""
+    def prepare_jacobian(self, jacobian, fluid, structure, dt: float, x: np.ndarray) -> None:
+        """The Jacobian's data (coupler/interface_jacobian.py), on the structure's first vacuum modes B, once
+        per run: `added_mass` asks the fluid's added-mass operator for M_a B; `fluid_step` measures the
+        fluid's own step response instead, by finite differences of `solve` around the first iterate x
+        with the velocities perturbed along each shape (m + 1 fluid solves), divided by da/dv. Then the
+        structure's response to it, once per step size."""
         if not jacobian.ready:
             basis = structure.wet_modes_start(jacobian.modes)["basis"]
-            figures = jacobian.set_operator(basis, fluid.added_mass_loads(basis))
-            self.log(f"initial Jacobian: the fluid's added-mass operator on {figures['basis']} vacuum modes "
+            if jacobian.source == "fluid_step":
+                loads, what = self.sample_fluid_step(fluid, x, basis), "step response"
+            else:
+                loads, what = fluid.added_mass_loads(basis), "added-mass operator"
+            figures = jacobian.set_operator(basis, loads)
+            self.log(f"initial Jacobian: the fluid's {what} on {figures['basis']} vacuum modes "
                      f"(rank {figures['rank']}, largest modal added mass {figures['largest_modal_added_mass']:.4g}"
                      f", asymmetry {figures['asymmetry']:.2e})")
         if not jacobian.has_response(dt):
             jacobian.set_response(dt, structure.linear_response(jacobian.response_loads()))
+
+    @staticmethod
+    def sample_fluid_step(fluid, x: np.ndarray, basis: np.ndarray) -> np.ndarray:
+        """-M_a,step B: the fluid's load change per interface acceleration, (m, n, 6), from one solve at x and
+        one per shape with its velocities raised by a shape of 1e-4 m/s at most (linear response: small
+        against the solver's tolerance-limited noise, small against any pluck's velocities)."""
+        base = np.asarray(fluid.solve(x), dtype=float)
+        kappa = float(fluid.acceleration_per_velocity())
+        loads = np.zeros_like(basis)
+        for j, shape in enumerate(basis):
+            eps = 1e-4 / max(np.abs(shape).max(), 1e-300)
+            perturbed = np.array(x, dtype=float)
+            perturbed[:, 6:12] += eps * shape
+            loads[j] = (np.asarray(fluid.solve(perturbed), dtype=float) - base) / (eps * kappa)
+        return loads

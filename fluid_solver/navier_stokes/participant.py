@@ -102,6 +102,7 @@ class NavierStokesParticipant(FluidSolver):
         if changed:
             grid = self.solver.discretisation
             self.body.place_on(grid.immersed_box(), grid.immersed_face_map())
+            self._added_mass = None            # its operators belong to the old grid
         return changed
 
     def begin_step(self, t: float, dt: float) -> None:
@@ -193,6 +194,14 @@ class NavierStokesParticipant(FluidSolver):
                                                   ib["operator_max_iterations"],
                                                   ib["operator_force_spacing"] * finest_spacing(self.config))
         return self._added_mass.loads(accelerations)
+
+    def acceleration_per_velocity(self) -> float:
+        """a0 [1/s] of this step: the immersed body's accelerations are a0 v^{n+1} + a1 v^n + a2 v^{n-1}
+        with the stepper's own coefficients (after a solve, the ones it used)."""
+        s = self.solver
+        if self._stepped:
+            return float(s.last_coefficients.a0)
+        return float(s.time.coefficients(self.dt, None if s.N_prev is None else s.dt_prev).a0)
 
     def added_mass_statistics(self) -> dict:
         op = self._added_mass

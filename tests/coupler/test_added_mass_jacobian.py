@@ -92,14 +92,16 @@ def run_oscillator(case, steps):
     return results
 
 
-def test_oscillator_newton_step_is_exact(write_case):
+@pytest.mark.parametrize("source", ["added_mass", "fluid_step"])
+def test_oscillator_newton_step_is_exact(write_case, source):
     """m_a / m = 3: plain Dirichlet-Neumann diverges. The basis spans all 3 DOFs and the system is linear, so
     the Jacobian is exact: the first update lands on the solution, the second iteration has a zero residual
     and the third confirms the force (the force measure compares two iterations), in every step (the change
-    BDF1 -> BDF2 after step 1 drops the reused secants). The trajectory is the Aitken one's."""
+    BDF1 -> BDF2 after step 1 drops the reused secants). The trajectory is the Aitken one's. The fluid is
+    linear, so its step response measured by finite differences (fluid_step) is the same Jacobian."""
     plain = load_case(write_case(OSCILLATOR_CASE), ["coupling.acceleration.method=aitken"])
     newton = load_case(write_case(OSCILLATOR_CASE), ["coupling.acceleration={method: iqn-ils, "
-                                                     "initial_jacobian: added_mass, added_mass_modes: 3}"])
+                                                     f"initial_jacobian: {source}, added_mass_modes: 3}}"])
     reference = run_oscillator(plain, 20)
     results = run_oscillator(newton, 20)
     assert [r.iterations for r in results] == [3] * 20 and all(r.converged for r in results)
