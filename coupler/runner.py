@@ -20,7 +20,7 @@ import numpy as np
 
 from coupler import checkpoints, protocol
 from coupler.case import CaseError, load_case
-from coupler.history import History
+from coupler.history import PUBLISH_INTERVAL_S, History
 from coupler.progress import Progress
 from coupler.scheme import CouplingNotConverged, CouplingScheme
 from coupler.solver_api import InterfaceDescription
@@ -350,12 +350,14 @@ class Run:
         if self.restart:
             first = self.resume(scheme, (fluid, structure)) + 1
             folder, state = self.restart
+        interval = float(os.environ.get("FSI_PROGRESS_INTERVAL", case["output"]["progress_interval_s"]))
+        publish_s = min(interval, PUBLISH_INTERVAL_S)        # history.h5 for live readers (coupler/history.py)
+        if self.restart:
             # only now, with every state loaded, is the history cut (or copied) to the checkpoint's step
             self.history = History(self.results / "history.h5", Path(state["results"]) / "history.h5",
-                                   state["step"])
+                                   state["step"], publish_s)
         else:
-            self.history = History(self.results / "history.h5")
-        interval = float(os.environ.get("FSI_PROGRESS_INTERVAL", case["output"]["progress_interval_s"]))
+            self.history = History(self.results / "history.h5", publish_interval_s=publish_s)
         progress = Progress(steps, steps * dt, interval)
         names = [m.data for m in scheme.measures]
         checkpoint_interval = case["output"]["checkpoint_interval"]
@@ -419,6 +421,7 @@ class Run:
         for solver in self.solvers:
             if solver._reply("checkpointed", deadline=deadline, skip_others=deadline is not None) is None:
                 return False
+        self.history.publish()            # the published history.h5 holds every row a restart from here keeps
         checkpoints.write_coupler_state(folder, {
             "step": step, "dt": self.case["time"]["dt"], "results": str(self.results.resolve()),
             "ranks": {"fluid": self.case["fluid"]["ranks"], "structure": self.case["structure"]["ranks"]},

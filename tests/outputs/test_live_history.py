@@ -1,7 +1,7 @@
 """history.h5 is read by other processes (h5py with its default file locking, h5dump) while a real
-`fsi run` writes it, and it describes itself: units on every dataset, integer counts, boolean flags, the
-static state and the displacement's reference. history.csv, the same rows for ParaView's CSV reader, grows
-with it."""
+`fsi run` writes it, every open succeeding and seeing a complete, growing table; and it describes itself:
+units on every dataset, integer counts, boolean flags, the static state and the displacement's reference.
+history.csv, the same rows for ParaView's CSV reader, grows with it."""
 from __future__ import annotations
 
 import json
@@ -21,41 +21,56 @@ pytestmark = pytest.mark.mpi
 CASE = REPO / "cases" / "verification" / "cantilever_strip_theory.yaml"
 
 
+def row_counts(h: h5py.File) -> set[int]:
+    """The number of rows of every per-step dataset (one value when the table is consistent)."""
+    counts = set()
+    h.visititems(lambda name, obj: counts.add(obj.shape[0]) if isinstance(obj, h5py.Dataset)
+                 and not name.startswith("static/") else None)
+    return counts
+
+
+@pytest.mark.skipif(not shutil.which("h5dump"), reason="h5dump (Debian: hdf5-tools) is not installed")
 def test_history_is_read_while_the_run_writes_it(tmp_path):
     out = tmp_path / "results"
-    # gravity on: the probe's total displacement then includes a static sag, stored under /static
+    # gravity on: the probe's total displacement then includes a static sag, stored under /static;
+    # progress every 0.2 s: history.h5 is published as often (coupler/history.py)
     cmd = [PYTHON, "-m", "coupler.cli", "run", str(CASE), "--output", str(out), "--set", "time.end=1.5",
-           "--set", "output.postprocess=false", "--set", "structure.gravity=[0.0, -9.81, 0.0]"]
+           "--set", "output.postprocess=false", "--set", "structure.gravity=[0.0, -9.81, 0.0]",
+           "--set", "output.progress_interval_s=0.2"]
     run = subprocess.Popen(cmd, cwd=tmp_path, env=clean_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                            text=True)
-    rows_seen, failed_opens, dumped, csv_rows = [], 0, None, []
+    rows_seen, opens, dumps, csv_rows, last_dump = [], 0, [], [], 0.0
     history = out / "history.h5"
     while run.poll() is None:
-        time.sleep(0.1)
+        time.sleep(0.03)
         if not history.exists():
             continue
         if (out / "history.csv").exists():
             csv_rows.append(len((out / "history.csv").read_text().splitlines()) - 1)     # minus the header
-        try:
-            with h5py.File(history, "r") as h:          # h5py's defaults: file locking on, no SWMR
-                if "time" not in h:
-                    continue
-                t = h["time"][:]
-                rows_seen.append(t.size)
-                assert np.all(np.diff(t) > 0)
-        except (OSError, RuntimeError, KeyError):       # a read that met the step's flush: try again
-            failed_opens += 1
-            continue
-        if dumped is None and t.size > 0 and shutil.which("h5dump"):
-            dumped = subprocess.run(["h5dump", "-H", str(history)], capture_output=True, text=True)
+        # h5py's defaults (file locking on, no SWMR): every open must succeed, no retry
+        with h5py.File(history, "r") as h:
+            opens += 1
+            if "time" not in h:                       # published before the first step
+                continue
+            counts = row_counts(h)
+            t = h["time"][:]
+        assert len(counts) == 1 and t.size in counts, counts          # every dataset has every row
+        assert np.all(np.diff(t) > 0)
+        rows_seen.append(t.size)
+        if time.monotonic() - last_dump > 0.3:
+            last_dump = time.monotonic()
+            dumps.append(subprocess.run(["h5dump", "-d", "/time", str(history)], capture_output=True, text=True))
     stdout, stderr = run.communicate()
     assert run.returncode == 0, stderr
     live = [n for n in rows_seen if 0 < n < 300]
-    assert len(set(live)) >= 3 and live == sorted(live), rows_seen     # it grew while we watched
-    assert failed_opens <= len(rows_seen) // 10, (failed_opens, len(rows_seen))
-    assert dumped is not None and dumped.returncode == 0, dumped and dumped.stderr
+    assert len(set(live)) >= 5 and rows_seen == sorted(rows_seen), rows_seen     # it grew while we watched
+    assert opens >= 50, opens
+    assert len(dumps) >= 5 and all(d.returncode == 0 and 'DATASET "/time"' in d.stdout for d in dumps), \
+        [d.stderr for d in dumps if d.returncode]
     assert len(set(n for n in csv_rows if 0 < n < 300)) >= 3 and csv_rows == sorted(csv_rows), csv_rows
-    assert 'DATASET "time"' in dumped.stdout
+    dumped = subprocess.run(["h5dump", "-H", str(history)], capture_output=True, text=True)     # and after it
+    assert dumped.returncode == 0 and 'DATASET "time"' in dumped.stdout, dumped.stderr
+    assert not (out / "history.h5.part").exists()
 
     with h5py.File(history, "r") as h:
         names = []
