@@ -2,22 +2,24 @@
 writes it.
 
 Live reading: readers never see a file that is being written. The coupler keeps the new rows in a fixed
-block buffer, appends them to its working file `history.h5.part` (which only it opens), and publishes a
-copy of that file as `history.h5` by an atomic rename: at most every `publish_interval_s` (1 s, or the
-progress interval when shorter; at least 20x the time a copy takes, so a long history never costs more
-than 5 % of the run), at every checkpoint, and at the end of the run, whatever the end (the working file
-itself then becomes `history.h5`). Any reader (`h5py.File(path, "r")` with its default file locking,
-h5dump, a notebook) opens a complete HDF5 file, each open a newer one; a reader that keeps a file open
-keeps reading the version it opened. (HDF5's SWMR mode was not chosen: with the HDF5 1.10 of Debian 12,
-h5dump and readers that do not ask for SWMR cannot open a file while it is in SWMR write mode.)
+block buffer and publishes them: a copy of `history.h5` with the new rows appended is written beside it
+(`.history.h5.publishing`) and renamed over it, atomically. It publishes at most every
+`publish_interval_s` (1 s, or the progress interval when shorter; and at least 20x the time the last
+publication took, so that copying a long history costs the run a few per cent at most), when the buffer
+is full, at every checkpoint and at the end of the run, whatever the end. Any reader (`h5py.File(path, "r")` with its
+default file locking, h5dump, a notebook) opens a complete HDF5 file, each open a newer one; a reader that
+keeps a file open keeps reading the version it opened. (HDF5's SWMR mode was not chosen: with the HDF5 1.10
+of Debian 12, h5dump and readers that do not ask for SWMR cannot open a file in SWMR write mode.)
+A publication needs room for a second copy of the file for a moment; when a full disk refuses the copy
+at the end of the run, the last rows are appended in place instead (nothing is lost that fits).
 
 Crashes: a run that fails or is interrupted publishes every committed row. Only a crash of the coupler
-process itself (kill -9) leaves `history.h5` up to one publication interval behind; `history.csv` (below)
-is written and flushed every step and holds those rows.
+process itself (kill -9) leaves `history.h5` up to one publication behind; `history.csv` (below) is
+written and flushed every step and holds those rows.
 
-Memory: the buffer is fixed (`BLOCK_ROWS` rows per dataset), and HDF5 sees one resize per dataset per block
-or publication instead of one per step (appending row by row grew the coupler by ~20 B per step in
-HDF5's own memory; benchmarks/soak.py).
+Memory: the buffer is fixed (`BLOCK_ROWS` rows per dataset) and the file is open only while a publication
+writes it, so HDF5 holds no state that grows with the run (appending row by row to a file kept open grew
+the coupler by ~20 B per step in HDF5's own memory; benchmarks/soak.py).
 
 Self-describing: every dataset has a `units` attribute (SI, "1" for dimensionless) and a `description`;
 counts are integers and flags booleans. Keys under `static/` are written once, not per step (the
@@ -29,6 +31,8 @@ CSV reader, spreadsheets): a header of `path [units]` (vector components as `pat
 """
 from __future__ import annotations
 
+import contextlib
+import errno
 import fnmatch
 import os
 import shutil
@@ -65,8 +69,8 @@ LAYOUT = [
     ("fluid/immersed_boundary/operator_builds", "1", "i8", "immersed-boundary operator builds so far"),
 ]
 UNKNOWN = ("unknown", "f8", "")
-BLOCK_ROWS = 1024                 # rows buffered per dataset before they go to the working file
-CHUNK_ROWS = 1024
+BLOCK_ROWS = 1024                 # rows buffered per dataset: a full buffer is published
+CHUNK_ROWS = 256                  # small files for short runs (a full disk takes most of them)
 PUBLISH_INTERVAL_S = 1.0
 COPY_COST_FACTOR = 20.0          # a publication waits at least this many times the duration of the last one
 
@@ -95,171 +99,172 @@ class History:
         """A new history, or (restart) the first `rows` rows of `restart_from` continued (the same file or
         another run's). Publishes `path` at once: a new run replaces a previous run's history."""
         self.path = Path(path)
-        self.part = self.path.with_name(self.path.name + ".part")
+        self.staging = self.path.with_name(f".{self.path.name}.publishing")
         self.publish_interval_s = float(publish_interval_s)
-        self.file = None
         self.csv, self.csv_keys = None, None
         self.rows = rows
-        self.buffers: dict[str, np.ndarray] = {}       # key -> (BLOCK_ROWS, ...) rows not yet in the file
+        self.shapes: dict[str, tuple] = {}             # per-step datasets: key -> shape of one row
+        self.buffers: dict[str, np.ndarray] = {}       # key -> (BLOCK_ROWS, ...) rows not yet published
         self.buffered: dict[str, int] = {}
-        self.next_publish, self.publish_cost_s = 0.0, 0.0
-        same = restart_from is not None and Path(restart_from).resolve() == self.path.resolve()
-        if same:
-            shutil.copyfile(self.path, self.part)     # readers keep the published file until the next publish
-        # the working file is this process's alone: no lock needed, none left behind by a crash
-        self.file = h5py.File(self.part, "a" if same else "w", locking=False)
-        self.file.attrs["format"] = "fsi-cosim history v2: one row per committed step, SI units (attribute units)"
-        if restart_from is not None:
+        self.statics: dict[str, np.ndarray] = {}       # static/ values not yet published
+        self.published = False
+        self.next_publish = 0.0
+        if restart_from is None:
+            self.publish()
+            return
+        same = Path(restart_from).resolve() == self.path.resolve()
+        with self._staged(copy=same) as f:
             if same:
-                datasets = []
-                self.file.visititems(lambda name, obj: datasets.append(obj) if isinstance(obj, h5py.Dataset)
-                                     else None)
-                for d in datasets:
+                for d in _datasets(f):
                     if not d.name.startswith("/static/"):
                         d.resize(min(rows, d.shape[0]), axis=0)
             else:
                 with h5py.File(restart_from, "r") as source:
-                    def copy(name, obj):
-                        if isinstance(obj, h5py.Dataset):
-                            if name.startswith("static/"):
-                                self._write_static(name, obj[...])
-                            else:
-                                self.append_rows(name, obj[:rows])
-                    source.visititems(copy)
-            self._rewrite_csv()
-        self.publish()
+                    for d in _datasets(source):
+                        name = d.name[1:]
+                        if name.startswith("static/"):
+                            self._write_static(f, name, d[...])
+                        else:
+                            self._append_rows(f, name, d[:rows])
+            self._rewrite_csv(f)
+        self.published = True
 
-    def _rewrite_csv(self) -> None:
+    def _rewrite_csv(self, f: h5py.File) -> None:
         """history.csv from the HDF5 rows (after a restart truncated or copied them)."""
-        keys = []
-        self.file.visititems(lambda name, obj: keys.append(name) if isinstance(obj, h5py.Dataset)
-                             and not name.startswith("static/") else None)
+        keys = [d.name[1:] for d in _datasets(f) if not d.name.startswith("/static/")]
+        self.shapes.update({k: f[k].shape[1:] for k in keys})
         if not keys:
             return
-        self._open_csv(keys, {k: self.file[k].shape[1:] for k in keys})
-        n = min(self.file[k].shape[0] for k in keys)
+        self._open_csv(keys)
+        n = min(f[k].shape[0] for k in keys)
         if n:
-            table = np.hstack([self.file[k][:n].reshape(n, -1).astype(float) for k in self.csv_keys])
+            table = np.hstack([f[k][:n].reshape(n, -1).astype(float) for k in self.csv_keys])
             np.savetxt(self.csv, table, delimiter=",", fmt="%.17g")
         self.csv.flush()
 
-    def _open_csv(self, keys, shapes) -> None:
+    def _open_csv(self, keys) -> None:
         self.csv_keys = sorted(keys, key=lambda k: (k != "time", k))      # the same order after a restart
         self.csv = open(self.path.with_suffix(".csv"), "w", buffering=1 << 16)
-        self.csv.write(",".join(c for k in self.csv_keys for c in csv_columns(k, shapes[k])) + "\n")
+        self.csv.write(",".join(c for k in self.csv_keys for c in csv_columns(k, self.shapes[k])) + "\n")
 
-    def _create(self, key: str, value: np.ndarray, rows: bool) -> h5py.Dataset:
+    @staticmethod
+    def _create(f: h5py.File, key: str, value: np.ndarray, rows: bool) -> h5py.Dataset:
         units, dtype, description = layout(key)
         if rows:
-            d = self.file.create_dataset(key, shape=(0,) + value.shape, maxshape=(None,) + value.shape,
-                                         dtype=dtype, chunks=(CHUNK_ROWS,) + value.shape)
+            d = f.create_dataset(key, shape=(0,) + value.shape, maxshape=(None,) + value.shape, dtype=dtype,
+                                 chunks=(CHUNK_ROWS,) + value.shape)
+            if "static/" + key in f:                       # the static state came first
+                d.attrs["static_state"] = "/static/" + key
         else:
-            d = self.file.create_dataset(key, data=value.astype(dtype))
+            d = f.create_dataset(key, data=value.astype(dtype))
         d.attrs["units"] = units
         d.attrs["description"] = description
         return d
 
-    def _write_static(self, key: str, value: np.ndarray) -> None:
-        if key in self.file:
+    def _write_static(self, f: h5py.File, key: str, value: np.ndarray) -> None:
+        if key in f:
             return
-        self._create(key, np.asarray(value), rows=False)
+        self._create(f, key, np.asarray(value), rows=False)
         row_key = key[len("static/"):]
-        if row_key in self.file:
-            self.file[row_key].attrs["static_state"] = "/" + key
+        if row_key in f:
+            f[row_key].attrs["static_state"] = "/" + key
 
-    def append_rows(self, key: str, values: np.ndarray) -> None:
-        """Rows of one dataset straight into the working file (after the buffered ones)."""
+    def _append_rows(self, f: h5py.File, key: str, values: np.ndarray) -> None:
         values = np.asarray(values)
-        if key in self.file:
-            d = self.file[key]
-            if d.shape[1:] != values.shape[1:]:
-                raise ValueError(f"history: {key!r} changed shape from {d.shape[1:]} to {values.shape[1:]}")
-        else:
-            d = self._create(key, values[0] if len(values) else np.zeros(values.shape[1:]), rows=True)
-            if "static/" + key in self.file:               # the static state came first
-                d.attrs["static_state"] = "/static/" + key
+        d = f[key] if key in f else self._create(f, key, np.zeros(values.shape[1:]), rows=True)
         n = d.shape[0]
         d.resize(n + len(values), axis=0)
         d[n:] = values.astype(d.dtype)
 
     def append(self, row: dict[str, np.ndarray]) -> None:
-        """One committed step: into the buffer (and history.csv); published on the schedule above."""
+        """One committed step: into the buffer and history.csv; published on the schedule above."""
         static = {k: v for k, v in row.items() if k.startswith("static/")}
         for key, value in row.items():
             if key in static:
                 continue
             value = np.asarray(value)
-            buffer = self.buffers.get(key)
-            if buffer is None:
-                shape = self.file[key].shape[1:] if key in self.file else value.shape
-                buffer = self.buffers[key] = np.empty((BLOCK_ROWS,) + shape, dtype=layout(key)[1])
+            shape = self.shapes.setdefault(key, value.shape)
+            if shape != value.shape:
+                raise ValueError(f"history: {key!r} changed shape from {shape} to {value.shape}")
+            if key not in self.buffers:
+                self.buffers[key] = np.empty((BLOCK_ROWS,) + shape, dtype=layout(key)[1])
                 self.buffered[key] = 0
-            if buffer.shape[1:] != value.shape:
-                raise ValueError(f"history: {key!r} changed shape from {buffer.shape[1:]} to {value.shape}")
-            buffer[self.buffered[key]] = value
+            self.buffers[key][self.buffered[key]] = value
             self.buffered[key] += 1
-        for key, value in static.items():
-            self._write_static(key, value)
+        self.statics.update(static)
         self.rows += 1
         if self.csv is None:
-            self._open_csv([k for k in row if k not in static], {k: np.shape(row[k]) for k in row})
+            self._open_csv([k for k in row if k not in static])
         values = [np.ravel(np.asarray(row[k], dtype=float)) if k in row else
-                  np.full(int(np.prod(self._shape(k))), np.nan) for k in self.csv_keys]
+                  np.full(int(np.prod(self.shapes[k])), np.nan) for k in self.csv_keys]
         self.csv.write(",".join(f"{v:.17g}" for v in np.concatenate(values)) + "\n")
         self.csv.flush()
-        if time.monotonic() >= self.next_publish:
+        if time.monotonic() >= self.next_publish or max(self.buffered.values()) == BLOCK_ROWS:
             self.publish()
-        elif max(self.buffered.values()) == BLOCK_ROWS:
-            self._drain()
 
-    def _shape(self, key: str) -> tuple:
-        return self.buffers[key].shape[1:] if key in self.buffers else self.file[key].shape[1:]
+    @contextlib.contextmanager
+    def _staged(self, copy: bool):
+        """The next version of the file, open for writing: a copy of the published one (or a new one),
+        renamed over it when the block ends. An OSError names the file; nothing half-written is left."""
+        try:
+            if copy:
+                shutil.copyfile(self.path, self.staging)
+            # this process's own file until the rename: no lock needed, none left behind by a crash
+            with h5py.File(self.staging, "a" if copy else "w", locking=False) as f:
+                if not copy:
+                    f.attrs["format"] = ("fsi-cosim history v2: one row per committed step, SI units "
+                                         "(attribute units)")
+                yield f
+            os.replace(self.staging, self.path)
+        except OSError as exc:
+            raise OSError(exc.errno, exc.strerror or str(exc), str(self.path)) from None
+        finally:
+            try:
+                self.staging.unlink(missing_ok=True)      # after a failure: nothing half-written left
+            except OSError:
+                pass
 
-    def _drain(self) -> None:
-        """The buffered rows into the working file (not yet published)."""
+    def _write_buffered(self, f: h5py.File) -> None:
+        for key, value in self.statics.items():
+            self._write_static(f, key, value)
         for key, buffer in self.buffers.items():
-            if self.buffered[key]:
-                self.append_rows(key, buffer[:self.buffered[key]])
-                self.buffered[key] = 0
+            if self.buffered[key] or key not in f:
+                self._append_rows(f, key, buffer[:self.buffered[key]])
+
+    def _clear_buffers(self) -> None:
+        self.statics.clear()
+        for key in self.buffered:
+            self.buffered[key] = 0
 
     def publish(self) -> None:
-        """Every row so far into `history.h5`: the working file, flushed, copied and renamed into place (an
-        OSError names the file)."""
+        """Every row so far into `history.h5` (module text)."""
         start = time.monotonic()
-        self._drain()
-        self.file.flush()
-        staging = self.path.with_name(f".{self.path.name}.publishing")
-        try:
-            shutil.copyfile(self.part, staging)
-            os.replace(staging, self.path)
-        except OSError as exc:
-            staging.unlink(missing_ok=True)          # a full disk: nothing half-written left behind
-            raise OSError(exc.errno, exc.strerror or str(exc), str(self.path)) from None
+        with self._staged(copy=self.published) as f:
+            self._write_buffered(f)
+        self.published = True
+        self._clear_buffers()
         now = time.monotonic()
-        self.publish_cost_s = now - start
-        self.next_publish = now + max(self.publish_interval_s, COPY_COST_FACTOR * self.publish_cost_s)
+        self.next_publish = now + max(self.publish_interval_s, COPY_COST_FACTOR * (now - start))
 
     def close(self) -> None:
-        """Publish every row: the working file becomes `history.h5` (no copy, so a full disk that took the
-        last block keeps the last publication instead)."""
-        error = None
-        if self.file:
-            try:
-                self._drain()
-                self.file.flush()
-            except OSError as exc:
-                error = exc
-            try:
-                self.file.close()
-            except OSError as exc:
-                error = error or exc
-            self.file = None
-            if error is None:
-                os.replace(self.part, self.path)
-            else:
-                self.part.unlink(missing_ok=True)
-        if self.csv:
-            self.csv.close()
-            self.csv = None
-        if error is not None:
-            raise OSError(error.errno, error.strerror or str(error), str(self.path)) from None
+        """The last publication; on a full disk that refuses the copy, the rows appended in place."""
+        try:
+            if self.csv is not None or self.statics:
+                try:
+                    self.publish()
+                except OSError as exc:
+                    if exc.errno not in (errno.ENOSPC, errno.EDQUOT) or not self.published:
+                        raise
+                    with h5py.File(self.path, "a", locking=False) as f:
+                        self._write_buffered(f)
+                    self._clear_buffers()
+        finally:
+            if self.csv:
+                self.csv.close()
+                self.csv = None
+
+
+def _datasets(f: h5py.File) -> list[h5py.Dataset]:
+    out = []
+    f.visititems(lambda name, obj: out.append(obj) if isinstance(obj, h5py.Dataset) else None)
+    return out

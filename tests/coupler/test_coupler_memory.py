@@ -61,11 +61,14 @@ class Loopback:
 
 
 class CountingHistory:
-    def __init__(self, path, restart_from=None, rows=0):
+    def __init__(self, path, restart_from=None, rows=0, publish_interval_s=1.0):
         self.rows = rows
 
     def append(self, row):
         self.rows += 1
+
+    def publish(self):
+        pass
 
     def close(self):
         pass
