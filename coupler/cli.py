@@ -9,12 +9,13 @@
     fsi surface CASE -o FILE.stl                  the immersed surface generated from the structure
 
 Exit codes: 0 success, 2 invalid input (the message names file, line and key), 1 the run failed,
-128 + N `fsi run` stopped by signal N (SIGINT, SIGTERM, SIGHUP).
+128 + N `fsi run` or `fsi modes --wet` stopped by signal N (SIGINT, SIGTERM, SIGHUP).
 """
 from __future__ import annotations
 
 import argparse
 import os
+import re
 import shlex
 import signal
 import sys
@@ -262,11 +263,26 @@ def cmd_wet_modes(args) -> int:
 
     cmd = launcher.mpiexec_command(case, case.path, output, args.overrides, mpi, coupler_args=["--wet-modes"])
     folder.make_folder(output)
-    for name in ("wet_modes.json", "wet_modes.vtu", "wet_modes.png"):    # never leave a stale result
-        (output / name).unlink(missing_ok=True)
-    print(f"fsi: {case['case']}: wet modes with fluid {case['fluid']['solver']} "
-          f"({case['fluid']['ranks']} rank(s)), results in {output}", flush=True)
-    code, tail = launcher.run_mpmd(cmd, case["coupling"]["stop_timeout_s"])
+    lock = folder.RunLock(output).acquire(case["case"], "fsi modes --wet")     # before anything is touched
+    try:
+        for name in ("wet_modes.json", "wet_modes.vtu", "wet_modes.png"):    # never leave a stale result
+            (output / name).unlink(missing_ok=True)
+        print(f"fsi: {case['case']}: wet modes with fluid {case['fluid']['solver']} "
+              f"({case['fluid']['ranks']} rank(s)), results in {output}", flush=True)
+        interruption = launcher.Interruption()
+        code, tail = launcher.run_mpmd(cmd, case["coupling"]["stop_timeout_s"], {folder.LOCK_ENV: str(os.getpid())},
+                                       interruption)
+    finally:
+        lock.release()
+    # the coupler's own account ("fsi: wet modes interrupted by SIGTERM after 2 subspace iterations"), also
+    # when the signal went to mpiexec or the coupler rather than to `fsi`
+    said = [m for line in tail if (m := re.search(r"wet modes interrupted by (SIG[A-Z]+) after (\d+)", line))]
+    signame = interruption.name or (said[-1].group(1) if said else None)
+    if signame and not (code == 0 and (output / "wet_modes.json").exists()):      # else it completed first
+        iterations = said[-1].group(2) if said else "0"
+        print(f"fsi: {case['case']}: wet modes interrupted by {signame} after {iterations} subspace iteration(s); "
+              f"no wet_modes files written", file=sys.stderr)
+        return 128 + int(signal.Signals[signame])
     if code != 0 or not (output / "wet_modes.json").exists():
         reason = next((line for line in reversed(tail) if "wet modes failed" in line), None)
         print(f"fsi: {case['case']}: wet modes failed: {reason or launcher.describe_abnormal_end(tail)}",

@@ -1,7 +1,8 @@
 """Ownership of a results folder (README "Reliability"): one run at a time, never another case's folder.
 
-* `RunLock`: `fsi run` takes an exclusive `flock` on `<results>/.fsi-run.lock` before it touches anything
-  in the folder and holds it to the end; the file names the holder (pid, host, start, case). A second run
+* `RunLock`: `fsi run` and `fsi modes --wet` take an exclusive `flock` on `<results>/.fsi-run.lock` before
+  they touch anything in the folder and hold it to the end; the file names the holder (command, pid, host,
+  start, case). A second run
   is refused (exit 2) with that name and changes nothing. The kernel drops the lock with its holder, so a
   killed run leaves no stale lock. The coupler started by `fsi run` finds its parent's lock
   (`FSI_RUN_LOCK_PID`); started by hand (`mpiexec ... python -m coupler`), it takes the lock itself.
@@ -98,8 +99,8 @@ class RunLock:
             info = {}
         if not info:
             return "another process"
-        return (f"`fsi run` of case {info.get('case')!r}, pid {info.get('pid')} on {info.get('host')}, "
-                f"started {info.get('started')}")
+        return (f"`{info.get('command', 'fsi run')}` of case {info.get('case')!r}, pid {info.get('pid')} on "
+                f"{info.get('host')}, started {info.get('started')}")
 
     def held_by(self, pid: int) -> bool:
         try:
@@ -113,7 +114,7 @@ class RunLock:
         except OSError:
             return False
 
-    def acquire(self, case_name: str) -> "RunLock":
+    def acquire(self, case_name: str, command: str = "fsi run") -> "RunLock":
         try:
             fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
         except OSError as exc:
@@ -128,7 +129,7 @@ class RunLock:
                                 f"wait for it or choose another --output") from None
             raise CaseError(f"--output {self.path.parent}: cannot lock the results folder "
                             f"({_describe_os_error(exc)})") from None
-        info = {"pid": os.getpid(), "host": socket.gethostname(), "case": case_name,
+        info = {"pid": os.getpid(), "host": socket.gethostname(), "case": case_name, "command": command,
                 "started": time.strftime("%Y-%m-%d %H:%M:%S %Z")}
         try:
             os.ftruncate(fd, 0)

@@ -1,6 +1,7 @@
 """Nothing lost, nothing hung (issue 16), with real MPMD runs of the oscillator on its added mass: stop
 signals, a hung participant, full / read-only / vanished results folders, one run per folder, another
-run's folder. Every test also checks that no process of the job is left."""
+run's folder; and the same lock and stop signals for `fsi modes --wet` (the Navier-Stokes cantilever).
+Every test also checks that no process of the job is left."""
 from __future__ import annotations
 
 import json
@@ -36,9 +37,9 @@ def fsi_args(case, out, *sets):
 class Run:
     """`fsi run` in the background; its output lines collected by a thread."""
 
-    def __init__(self, case, out, *sets, env=None):
-        self.proc = subprocess.Popen(fsi_args(case, out, *sets), cwd=out.parent, env=clean_env(env), text=True,
-                                     stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    def __init__(self, case, out, *sets, env=None, args=None):
+        self.proc = subprocess.Popen(args or fsi_args(case, out, *sets), cwd=out.parent, env=clean_env(env),
+                                     text=True, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
         self.lines: list[str] = []
         self.thread = threading.Thread(target=lambda: self.lines.extend(self.proc.stdout), daemon=True)
         self.thread.start()
@@ -52,6 +53,15 @@ class Run:
             assert self.proc.poll() is None, "".join(self.lines)
             time.sleep(0.05)
         raise AssertionError(f"no progress to step {step}: {''.join(self.lines)}")
+
+    def wait_for_line(self, text, timeout=120):
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if any(text in line for line in list(self.lines)):
+                return
+            assert self.proc.poll() is None, "".join(self.lines)
+            time.sleep(0.05)
+        raise AssertionError(f"no {text!r} in {''.join(self.lines)}")
 
     def wait(self, timeout=60):
         code = self.proc.wait(timeout=timeout)
@@ -254,3 +264,49 @@ def test_another_runs_folder_needs_force(write_case, tmp_path):
     proc = run_fsi(*fsi_args(case, out, "structure.stiffness=5000")[3:], "--force", cwd=tmp_path)
     assert proc.returncode == 0 and "--force: emptied" in proc.stdout
     assert not (out / "modes.json").exists() and "5000" in (out / "case.yaml").read_text()
+
+
+WET_CASE = REPO / "cases" / "verification" / "cantilever_still_water.yaml"
+
+
+def wet_modes_args(out):
+    return [PYTHON, "-m", "coupler.cli", "modes", str(WET_CASE), "--wet", "--output", str(out)]
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=lambda s: s.name)
+def test_stop_signal_stops_the_wet_modes_job(tmp_path, signum):
+    out = tmp_path / "wet"
+    run = Run(None, out, args=wet_modes_args(out))
+    run.wait_for_line("wet modes: interface of")          # the job is computing the fluid's added mass
+    t0 = time.monotonic()
+    run.proc.send_signal(signum)
+    code, output = run.wait(timeout=30)
+    stopped_s = time.monotonic() - t0
+    assert stopped_s < 5.0, (stopped_s, output)
+    assert code == 128 + signum, output
+    assert f"wet modes interrupted by {signum.name} after " in output and "Traceback" not in output
+    assert "no wet_modes files written" in output
+    assert job_processes(out) == [] and not (out / "wet_modes.json").exists()
+    RunLock(out).acquire("next").release()                # the folder is free again
+
+
+def test_wet_modes_into_a_busy_folder_is_refused_untouched(tmp_path):
+    out = tmp_path / "wet"
+    out.mkdir()
+    (out / "wet_modes.json").write_text('{"the": "first run"}')
+    lock = RunLock(out).acquire("first")
+    try:
+        proc = run_fsi(*wet_modes_args(out)[3:], cwd=tmp_path, timeout=60)
+    finally:
+        lock.release()
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
+    assert f"in use by `fsi run` of case 'first', pid {os.getpid()}" in proc.stderr
+    assert (out / "wet_modes.json").read_text() == '{"the": "first run"}'
+    assert sorted(p.name for p in out.iterdir()) == sorted(["wet_modes.json", LOCK_NAME])
+    # and a run is refused while `fsi modes --wet` holds the folder, naming that command
+    holder = RunLock(out).acquire(WET_CASE.stem, "fsi modes --wet")
+    try:
+        proc = run_fsi("run", WET_CASE, "--output", out, cwd=tmp_path, timeout=60)
+    finally:
+        holder.release()
+    assert proc.returncode == 2 and "in use by `fsi modes --wet` of case" in proc.stderr, proc.stderr
