@@ -1,7 +1,10 @@
 """Open a results file with ParaView's own readers and print what they read, as JSON (run by
 tests/outputs/test_paraview_readers.py in a separate process: ParaView's VTK stays out of pytest's).
 
-    python paraview_probe.py {xdmf|xdmf3|vtu|pvd|csv} FILE [{xdmf|...} FILE]...
+    python paraview_probe.py {xdmf|xdmf3|vtk-xdmf3|vtu|pvd|csv} FILE [{xdmf|...} FILE]...
+
+`vtk-xdmf3` is VTK's own vtkXdmf3Reader called from plain Python, without paraview.simple: the call the
+README documents for reading fields.xdmf from a script (meshio cannot read it).
 
 Prints a JSON list, per file {"times": [...], "steps": [[block, ...] per time]}; a block is {"class", "points", "cells",
 "origin", "spacing", "dims" (image data), "cell"/"point"/"field": {array name: values}}; a table (csv) is
@@ -39,7 +42,25 @@ def describe(block):
     return out
 
 
+def read_with_vtk(path):
+    """fields.xdmf through vtkXdmf3Reader, as README "Reading a run while it runs" shows."""
+    from vtkmodules.vtkCommonExecutionModel import vtkStreamingDemandDrivenPipeline
+    from vtkmodules.vtkIOXdmf3 import vtkXdmf3Reader
+
+    reader = vtkXdmf3Reader()
+    reader.SetFileName(str(path))
+    reader.UpdateInformation()
+    times = list(reader.GetOutputInformation(0).Get(vtkStreamingDemandDrivenPipeline.TIME_STEPS()) or [])
+    steps = []
+    for t in times:
+        reader.UpdateTimeStep(t)
+        steps.append([describe(b) for b in leaves(reader.GetOutputDataObject(0))])
+    return {"times": times, "steps": steps}
+
+
 def read(kind, path):
+    if kind == "vtk-xdmf3":
+        return read_with_vtk(path)
     if kind == "xdmf":
         reader = XDMFReader(FileNames=[path])
     elif kind == "xdmf3":

@@ -1,6 +1,8 @@
 """The fields open in ParaView: its own readers (XDMF 2 and 3, VTU, PVD; in a separate process,
 tests/outputs/paraview_probe.py) read the fluid fields on a uniform and a refined grid, the beam's time
-series and the mode files, with the names, sizes, values and times the writers were given."""
+series and the mode files, with the names, sizes, values and times the writers were given. The fluid
+fields also through VTK's vtkXdmf3Reader from plain Python (the README's call for scripts: meshio's XDMF
+readers, `meshio.read` and `meshio.xdmf.TimeSeriesReader`, take explicit unstructured topologies only)."""
 from __future__ import annotations
 
 import json
@@ -48,7 +50,8 @@ def test_uniform_grid_fields(tmp_path):
     for step, t in enumerate(times):
         faces = (np.full((5, 3, 2), 1.0 + t), np.full((4, 4, 2), -t), np.zeros((4, 3, 3)))
         writer.write(t, 10 * step, faces, pressure_field(centres.reshape(-1, 3), t).reshape(cells))
-    for result in paraview_read("xdmf", tmp_path / "fields.xdmf", "xdmf3", tmp_path / "fields.xdmf"):
+    for result in paraview_read("xdmf", tmp_path / "fields.xdmf", "xdmf3", tmp_path / "fields.xdmf",
+                                "vtk-xdmf3", tmp_path / "fields.xdmf"):
         assert result["times"] == times                      # a time series ParaView animates
         for t, (block,) in zip(times, result["steps"]):
             assert block["cells"] == 24 and block["dims"] == [5, 4, 3]
@@ -71,7 +74,8 @@ def test_refined_grid_fields(tmp_path):
     times = [0.1, 0.3]
     for step, t in enumerate(times):
         writer.write(t, step + 1, {"pressure": pressure_field(x, t), "velocity": np.tile([t, 0.0, 1.0], (leaves.n, 1))})
-    for result in paraview_read("xdmf", tmp_path / "fields.xdmf", "xdmf3", tmp_path / "fields.xdmf"):
+    for result in paraview_read("xdmf", tmp_path / "fields.xdmf", "xdmf3", tmp_path / "fields.xdmf",
+                                "vtk-xdmf3", tmp_path / "fields.xdmf"):
         assert np.allclose(result["times"], times)
         for t, blocks in zip(times, result["steps"]):
             assert len(blocks) == leaves.boxes.shape[0]
