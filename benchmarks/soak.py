@@ -1,10 +1,11 @@
 """Soak: memory of every process over a long coupled run (issue 16: the coupler's memory flat over 1e5 steps).
 
 `fsi run` of the lumped oscillator on its added mass (implicit, Aitken, ~4 coupling iterations per step),
-STEPS steps (default 1e5; `python benchmarks/soak.py 20000` for a shorter one). The resident set size
-(VmRSS) of the coupler, the fluid and the structure process is read from /proc every 1e4 steps (from the
-progress lines); printed: the table, and the growth per step of each process between the first sample and
-the last (the first 1e4 steps include the warm-up of the allocator, h5py's chunk cache and the log's buffer).
+STEPS steps (default 1e5; `python benchmarks/soak.py 20000` for a shorter one, `... 20000 2000` to sample
+every 2000 steps). The resident set size (VmRSS) of the coupler, the fluid and the structure process is
+read from /proc every 1e4 steps (from the progress lines) and printed as it is read; at the end, per process, the least-squares slope of the memory
+over the steps [B per step] from the second sample on (the first 1e4 steps include the warm-up of the
+allocator and the buffers), and the growth between that sample and the last.
 """
 from __future__ import annotations
 
@@ -15,6 +16,8 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+
+import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
 EVERY = 10_000
@@ -48,7 +51,7 @@ def job_processes(marker: str) -> dict[str, int]:
     return found
 
 
-def main(steps: int) -> int:
+def main(steps: int, every: int = EVERY) -> int:
     case = REPO / "cases" / "verification" / "oscillator_added_mass.yaml"
     with tempfile.TemporaryDirectory(prefix="fsi-soak-") as tmp:
         out = Path(tmp) / "soak"
@@ -59,7 +62,10 @@ def main(steps: int) -> int:
         env = dict(os.environ, PYTHONPATH=str(REPO))
         t0 = time.monotonic()
         proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env, cwd=tmp)
-        samples, pids, next_at = [], {}, EVERY
+        samples, pids, next_at = [], {}, every
+        roles = ("coupler", "fluid", "structure")
+        print(f"soak: {steps} steps of {case.name} (implicit, Aitken); VmRSS [KiB] every {every} steps", flush=True)
+        print(f"{'step':>8} {'wall s':>8} " + " ".join(f"{r:>10}" for r in roles), flush=True)
         for line in proc.stdout:
             m = re.search(r"step (\d+)/", line)
             if not m:
@@ -69,24 +75,25 @@ def main(steps: int) -> int:
                 pids = job_processes(str(out))
             if step >= next_at:
                 samples.append((step, time.monotonic() - t0, {r: rss_kib(p) for r, p in pids.items()}))
-                next_at += EVERY
+                _, wall, rss = samples[-1]
+                print(f"{step:>8} {wall:>8.1f} " + " ".join(f"{rss.get(r) or 0:>10}" for r in roles), flush=True)
+                next_at += every
         code = proc.wait()
     if code != 0 or len(samples) < 2:
         print(f"soak: the run failed (exit {code}) or was too short ({len(samples)} samples)")
         return 1
-    roles = ("coupler", "fluid", "structure")
-    print(f"soak: {steps} steps of {case.name} (implicit, Aitken); VmRSS [KiB] every {EVERY} steps")
-    print(f"{'step':>8} {'wall s':>8} " + " ".join(f"{r:>10}" for r in roles))
-    for step, wall, rss in samples:
-        print(f"{step:>8} {wall:>8.1f} " + " ".join(f"{rss.get(r) or 0:>10}" for r in roles))
-    (s0, _, r0), (s1, _, r1) = samples[0], samples[-1]
+    fit = samples[1:] if len(samples) > 2 else samples
     for role in roles:
-        if r0.get(role) and r1.get(role):
-            growth = (r1[role] - r0[role]) * 1024.0
-            print(f"soak: {role}: {growth / (s1 - s0):+.2f} B per step from step {s0} to {s1} "
-                  f"({growth / 1024 / ((s1 - s0) / EVERY):+.0f} KiB per {EVERY} steps)")
+        points = [(step, rss[role] * 1024.0) for step, _, rss in fit if rss.get(role)]
+        if len(points) < 2:
+            continue
+        x, y = (np.array(v, dtype=float) for v in zip(*points))
+        slope = np.polyfit(x, y, 1)[0]
+        growth = y[-1] - y[0]
+        print(f"soak: {role}: slope {slope:+.2f} B per step (least squares, steps {int(x[0])}-{int(x[-1])}); "
+              f"{growth / 1024:+.0f} KiB from step {int(x[0])} to {int(x[-1])}")
     return 0
 
 
 if __name__ == "__main__":
-    sys.exit(main(int(float(sys.argv[1])) if len(sys.argv) > 1 else 100_000))
+    sys.exit(main(*(int(float(a)) for a in sys.argv[1:3])) if len(sys.argv) > 1 else main(100_000))
