@@ -15,7 +15,6 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
 
 from coupler.runner import (EXIT_FAILED, EXIT_INPUT, EXIT_OK, STOP_BUDGET_S, STOP_SIGNAL, Interrupted,
                             ParticipantFailed, Postbox, RemoteSolver, exchange_interface)

@@ -63,6 +63,16 @@ class Run:
             time.sleep(0.05)
         raise AssertionError(f"no {text!r} in {''.join(self.lines)}")
 
+    def stopped_by(self, signum) -> str:
+        """Send `signum`; `fsi` must end within 5 s with 128 + signum and no traceback. Its output."""
+        t0 = time.monotonic()
+        self.proc.send_signal(signum)
+        code, output = self.wait(timeout=30)
+        stopped_s = time.monotonic() - t0
+        assert stopped_s < 5.0, (stopped_s, output)
+        assert code == 128 + signum and "Traceback" not in output, output
+        return output
+
     def wait(self, timeout=60):
         code = self.proc.wait(timeout=timeout)
         self.thread.join(timeout=5)
@@ -100,14 +110,8 @@ def test_stop_signal_stops_everything_and_keeps_a_checkpoint(write_case, tmp_pat
     out = tmp_path / "results"
     run = Run(case, out, *LONG, "output.checkpoint_interval=100000")
     run.wait_for_step(20)
-    t0 = time.monotonic()
-    run.proc.send_signal(signum)
-    code, output = run.wait(timeout=30)
-    stopped_s = time.monotonic() - t0
-    assert stopped_s < 5.0, (stopped_s, output)
-    assert code == 128 + signum, output
-    assert f"interrupted by {signum.name}" in output and "Traceback" not in output
-    assert job_processes(out) == []
+    output = run.stopped_by(signum)
+    assert f"interrupted by {signum.name}" in output and job_processes(out) == []
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "interrupted" and summary["signal"] == signum.name, summary
     rows = history_rows(out)
@@ -278,13 +282,8 @@ def test_stop_signal_stops_the_wet_modes_job(tmp_path, signum):
     out = tmp_path / "wet"
     run = Run(None, out, args=wet_modes_args(out))
     run.wait_for_line("wet modes: interface of")          # the job is computing the fluid's added mass
-    t0 = time.monotonic()
-    run.proc.send_signal(signum)
-    code, output = run.wait(timeout=30)
-    stopped_s = time.monotonic() - t0
-    assert stopped_s < 5.0, (stopped_s, output)
-    assert code == 128 + signum, output
-    assert f"wet modes interrupted by {signum.name} after " in output and "Traceback" not in output
+    output = run.stopped_by(signum)
+    assert f"wet modes interrupted by {signum.name} after " in output
     assert "no wet_modes files written" in output
     assert job_processes(out) == [] and not (out / "wet_modes.json").exists()
     RunLock(out).acquire("next").release()                # the folder is free again
