@@ -10,8 +10,9 @@ is full, at every checkpoint and at the end of the run, whatever the end. Any re
 default file locking, h5dump, a notebook) opens a complete HDF5 file, each open a newer one; a reader that
 keeps a file open keeps reading the version it opened. (HDF5's SWMR mode was not chosen: with the HDF5 1.10
 of Debian 12, h5dump and readers that do not ask for SWMR cannot open a file in SWMR write mode.)
-A publication needs room for a second copy of the file for a moment; when a full disk refuses the copy
-at the end of the run, the last rows are appended in place instead (nothing is lost that fits).
+A publication needs room for a second copy of the file for a moment; when a full disk refuses the copy,
+the rows are appended in place instead (nothing is lost that fits; a reader opening the file just then
+may meet it half-written).
 
 Crashes: a run that fails or is interrupted publishes every committed row. Only a crash of the coupler
 process itself (kill -9) leaves `history.h5` up to one publication behind; `history.csv` (below) is
@@ -237,27 +238,30 @@ class History:
             self.buffered[key] = 0
 
     def publish(self) -> None:
-        """Every row so far into `history.h5` (module text)."""
+        """Every row so far into `history.h5` (module text). A disk too full for the copy gets the rows
+        appended in place instead (as much as fits; a live reader may then meet a half-written file)."""
         start = time.monotonic()
-        with self._staged(copy=self.published) as f:
-            self._write_buffered(f)
+        try:
+            with self._staged(copy=self.published) as f:
+                self._write_buffered(f)
+        except OSError as exc:
+            if exc.errno not in (errno.ENOSPC, errno.EDQUOT) or not self.published:
+                raise
+            try:
+                with h5py.File(self.path, "a", locking=False) as f:
+                    self._write_buffered(f)
+            except OSError as again:
+                raise OSError(again.errno, again.strerror or str(again), str(self.path)) from None
         self.published = True
         self._clear_buffers()
         now = time.monotonic()
         self.next_publish = now + max(self.publish_interval_s, COPY_COST_FACTOR * (now - start))
 
     def close(self) -> None:
-        """The last publication; on a full disk that refuses the copy, the rows appended in place."""
+        """The last publication."""
         try:
             if self.csv is not None or self.statics:
-                try:
-                    self.publish()
-                except OSError as exc:
-                    if exc.errno not in (errno.ENOSPC, errno.EDQUOT) or not self.published:
-                        raise
-                    with h5py.File(self.path, "a", locking=False) as f:
-                        self._write_buffered(f)
-                    self._clear_buffers()
+                self.publish()
         finally:
             if self.csv:
                 self.csv.close()

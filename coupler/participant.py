@@ -10,6 +10,7 @@ Jacobian of IQN-ILS).
 from __future__ import annotations
 
 import argparse
+import io
 import logging
 import os
 import socket
@@ -125,7 +126,15 @@ class Participant:
         arrays = {k: np.asarray(v) for k, v in state.items()}
         path = self.state_file(folder)
         tmp = path.with_name(path.stem + ".tmp.npz")
-        np.savez(tmp, **arrays)
+        # built in memory, written in one go: a full disk is a plain OSError, not a half-closed zip file
+        # whose finaliser prints a traceback later
+        archive = io.BytesIO()
+        np.savez(archive, **arrays)
+        try:
+            tmp.write_bytes(archive.getbuffer())
+        except OSError:
+            tmp.unlink(missing_ok=True)
+            raise
         os.replace(tmp, path)
         self.all_ranks_done()
 
