@@ -1,11 +1,26 @@
-"""`history.h5`: one row per committed step, appended and flushed every step (a crash loses at most the
-step in progress). Only the coupler writes it.
+"""`history.h5`: one row per committed step, published for readers while the run writes. Only the coupler
+writes it.
 
-Live reading: the coupler opens the file without an HDF5 file lock and flushes it after every step, so
-h5py (`h5py.File(path, "r")`), h5dump and other HDF5 readers open it while the run writes; each open sees
-the steps flushed before it. An open or a read that coincides with a flush can fail (OSError "truncated
-file", or a RuntimeError from h5py): read again.
-(HDF5's SWMR mode was not chosen: the h5dump of HDF5 1.10 cannot open a file in SWMR write mode.)
+Live reading: readers never see a file that is being written. The coupler keeps the new rows in a fixed
+block buffer and publishes them: a copy of `history.h5` with the new rows appended is written beside it
+(`.history.h5.publishing`) and renamed over it, atomically. It publishes at most every
+`publish_interval_s` (1 s, or the progress interval when shorter; and at least 20x the time the last
+publication took, so that copying a long history costs the run a few per cent at most), when the buffer
+is full, at every checkpoint and at the end of the run, whatever the end. Any reader (`h5py.File(path, "r")` with its
+default file locking, h5dump, a notebook) opens a complete HDF5 file, each open a newer one; a reader that
+keeps a file open keeps reading the version it opened. (HDF5's SWMR mode was not chosen: with the HDF5 1.10
+of Debian 12, h5dump and readers that do not ask for SWMR cannot open a file in SWMR write mode.)
+A publication needs room for a second copy of the file for a moment; when a full disk refuses the copy,
+the rows are appended in place instead (nothing is lost that fits; a reader opening the file just then
+may meet it half-written).
+
+Crashes: a run that fails or is interrupted publishes every committed row. Only a crash of the coupler
+process itself (kill -9) leaves `history.h5` up to one publication behind; `history.csv` (below) is
+written and flushed every step and holds those rows.
+
+Memory: the buffer is fixed (`BLOCK_ROWS` rows per dataset) and the file is open only while a publication
+writes it, so HDF5 holds no state that grows with the run (appending row by row to a file kept open grew
+the coupler by ~20 B per step in HDF5's own memory; benchmarks/soak.py).
 
 Self-describing: every dataset has a `units` attribute (SI, "1" for dimensionless) and a `description`;
 counts are integers and flags booleans. Keys under `static/` are written once, not per step (the
@@ -13,12 +28,16 @@ structure's static state, e.g. `static/probes/<name>/displacement`). See docs/CO
 
 `history.csv` beside it holds the same per-step rows for tools without an HDF5 table reader (ParaView's
 CSV reader, spreadsheets): a header of `path [units]` (vector components as `path_x`, `path_y`, `path_z`;
-`time` first, then the paths in alphabetical order) and one line per step, appended and flushed with the
-HDF5 row.
+`time` first, then the paths in alphabetical order) and one line per step, appended and flushed every step.
 """
 from __future__ import annotations
 
+import contextlib
+import errno
 import fnmatch
+import os
+import shutil
+import time
 from pathlib import Path
 
 import h5py
@@ -51,6 +70,10 @@ LAYOUT = [
     ("fluid/immersed_boundary/operator_builds", "1", "i8", "immersed-boundary operator builds so far"),
 ]
 UNKNOWN = ("unknown", "f8", "")
+BLOCK_ROWS = 1024                 # rows buffered per dataset: a full buffer is published
+CHUNK_ROWS = 256                  # small files for short runs (a full disk takes most of them)
+PUBLISH_INTERVAL_S = 1.0
+COPY_COST_FACTOR = 20.0          # a publication waits at least this many times the duration of the last one
 
 
 def layout(key: str) -> tuple[str, str, str]:
@@ -72,108 +95,180 @@ def csv_columns(key: str, shape: tuple) -> list[str]:
 
 
 class History:
-    def __init__(self, path: Path, restart_from: Path | None = None, rows: int = 0):
-        """A new history, or (restart) the first `rows` rows of `restart_from` continued: truncated in place
-        when it is the same file, copied otherwise."""
+    def __init__(self, path: Path, restart_from: Path | None = None, rows: int = 0,
+                 publish_interval_s: float = PUBLISH_INTERVAL_S):
+        """A new history, or (restart) the first `rows` rows of `restart_from` continued (the same file or
+        another run's). Publishes `path` at once: a new run replaces a previous run's history."""
         self.path = Path(path)
-        same = restart_from is not None and Path(restart_from).resolve() == self.path.resolve()
-        # no file lock: readers open the file while the run writes it (module docstring)
-        self.file = h5py.File(self.path, "a" if same else "w", locking=False)
-        self.file.attrs["format"] = "fsi-cosim history v2: one row per committed step, SI units (attribute units)"
-        self.rows = rows
+        self.staging = self.path.with_name(f".{self.path.name}.publishing")
+        self.publish_interval_s = float(publish_interval_s)
         self.csv, self.csv_keys = None, None
+        self.rows = rows
+        self.shapes: dict[str, tuple] = {}             # per-step datasets: key -> shape of one row
+        self.buffers: dict[str, np.ndarray] = {}       # key -> (BLOCK_ROWS, ...) rows not yet published
+        self.buffered: dict[str, int] = {}
+        self.statics: dict[str, np.ndarray] = {}       # static/ values not yet published
+        self.published = False
+        self.next_publish = 0.0
         if restart_from is None:
+            self.publish()
             return
-        if same:
-            datasets = []
-            self.file.visititems(lambda name, obj: datasets.append(obj) if isinstance(obj, h5py.Dataset) else None)
-            for d in datasets:
-                if not d.name.startswith("/static/"):
-                    d.resize(min(rows, d.shape[0]), axis=0)
-        else:
-            with h5py.File(restart_from, "r") as source:
-                def copy(name, obj):
-                    if isinstance(obj, h5py.Dataset):
+        same = Path(restart_from).resolve() == self.path.resolve()
+        with self._staged(copy=same) as f:
+            if same:
+                for d in _datasets(f):
+                    if not d.name.startswith("/static/"):
+                        d.resize(min(rows, d.shape[0]), axis=0)
+            else:
+                with h5py.File(restart_from, "r") as source:
+                    for d in _datasets(source):
+                        name = d.name[1:]
                         if name.startswith("static/"):
-                            self._write_static(name, obj[...])
+                            self._write_static(f, name, d[...])
                         else:
-                            self.append_rows(name, obj[:rows])
-                source.visititems(copy)
-        self.file.flush()
-        self._rewrite_csv()
+                            self._append_rows(f, name, d[:rows])
+            self._rewrite_csv(f)
+        self.published = True
 
-    def _rewrite_csv(self) -> None:
+    def _rewrite_csv(self, f: h5py.File) -> None:
         """history.csv from the HDF5 rows (after a restart truncated or copied them)."""
-        keys = []
-        self.file.visititems(lambda name, obj: keys.append(name) if isinstance(obj, h5py.Dataset)
-                             and not name.startswith("static/") else None)
+        keys = [d.name[1:] for d in _datasets(f) if not d.name.startswith("/static/")]
+        self.shapes.update({k: f[k].shape[1:] for k in keys})
         if not keys:
             return
-        self._open_csv(keys, {k: self.file[k].shape[1:] for k in keys})
-        n = min(self.file[k].shape[0] for k in keys)
+        self._open_csv(keys)
+        n = min(f[k].shape[0] for k in keys)
         if n:
-            table = np.hstack([self.file[k][:n].reshape(n, -1).astype(float) for k in self.csv_keys])
+            table = np.hstack([f[k][:n].reshape(n, -1).astype(float) for k in self.csv_keys])
             np.savetxt(self.csv, table, delimiter=",", fmt="%.17g")
         self.csv.flush()
 
-    def _open_csv(self, keys, shapes) -> None:
+    def _open_csv(self, keys) -> None:
         self.csv_keys = sorted(keys, key=lambda k: (k != "time", k))      # the same order after a restart
         self.csv = open(self.path.with_suffix(".csv"), "w", buffering=1 << 16)
-        self.csv.write(",".join(c for k in self.csv_keys for c in csv_columns(k, shapes[k])) + "\n")
+        self.csv.write(",".join(c for k in self.csv_keys for c in csv_columns(k, self.shapes[k])) + "\n")
 
-    def _create(self, key: str, value: np.ndarray, rows: bool) -> h5py.Dataset:
+    @staticmethod
+    def _create(f: h5py.File, key: str, value: np.ndarray, rows: bool) -> h5py.Dataset:
         units, dtype, description = layout(key)
         if rows:
-            d = self.file.create_dataset(key, shape=(0,) + value.shape, maxshape=(None,) + value.shape,
-                                         dtype=dtype, chunks=(256,) + value.shape)
+            d = f.create_dataset(key, shape=(0,) + value.shape, maxshape=(None,) + value.shape, dtype=dtype,
+                                 chunks=(CHUNK_ROWS,) + value.shape)
+            if "static/" + key in f:                       # the static state came first
+                d.attrs["static_state"] = "/static/" + key
         else:
-            d = self.file.create_dataset(key, data=value.astype(dtype))
+            d = f.create_dataset(key, data=value.astype(dtype))
         d.attrs["units"] = units
         d.attrs["description"] = description
         return d
 
-    def _write_static(self, key: str, value: np.ndarray) -> None:
-        if key in self.file:
+    def _write_static(self, f: h5py.File, key: str, value: np.ndarray) -> None:
+        if key in f:
             return
-        self._create(key, np.asarray(value), rows=False)
+        self._create(f, key, np.asarray(value), rows=False)
         row_key = key[len("static/"):]
-        if row_key in self.file:
-            self.file[row_key].attrs["static_state"] = "/" + key
+        if row_key in f:
+            f[row_key].attrs["static_state"] = "/" + key
 
-    def append_rows(self, key: str, values: np.ndarray) -> None:
-        d = self._create(key, np.asarray(values)[0] if len(values) else np.zeros(np.shape(values)[1:]), rows=True)
-        d.resize(len(values), axis=0)
-        d[...] = np.asarray(values).astype(d.dtype)
+    def _append_rows(self, f: h5py.File, key: str, values: np.ndarray) -> None:
+        values = np.asarray(values)
+        d = f[key] if key in f else self._create(f, key, np.zeros(values.shape[1:]), rows=True)
+        n = d.shape[0]
+        d.resize(n + len(values), axis=0)
+        d[n:] = values.astype(d.dtype)
 
     def append(self, row: dict[str, np.ndarray]) -> None:
+        """One committed step: into the buffer and history.csv; published on the schedule above."""
         static = {k: v for k, v in row.items() if k.startswith("static/")}
         for key, value in row.items():
             if key in static:
                 continue
             value = np.asarray(value)
-            if key not in self.file:
-                self._create(key, value, rows=True)
-            dataset = self.file[key]
-            if dataset.shape[1:] != value.shape:
-                raise ValueError(f"history: {key!r} changed shape from {dataset.shape[1:]} to {value.shape}")
-            n = dataset.shape[0]
-            dataset.resize(n + 1, axis=0)
-            dataset[n] = value.astype(dataset.dtype)
-        for key, value in static.items():
-            self._write_static(key, value)
+            shape = self.shapes.setdefault(key, value.shape)
+            if shape != value.shape:
+                raise ValueError(f"history: {key!r} changed shape from {shape} to {value.shape}")
+            if key not in self.buffers:
+                self.buffers[key] = np.empty((BLOCK_ROWS,) + shape, dtype=layout(key)[1])
+                self.buffered[key] = 0
+            self.buffers[key][self.buffered[key]] = value
+            self.buffered[key] += 1
+        self.statics.update(static)
         self.rows += 1
-        self.file.flush()
         if self.csv is None:
-            self._open_csv([k for k in row if k not in static], {k: np.shape(row[k]) for k in row})
+            self._open_csv([k for k in row if k not in static])
         values = [np.ravel(np.asarray(row[k], dtype=float)) if k in row else
-                  np.full(int(np.prod(self.file[k].shape[1:])), np.nan) for k in self.csv_keys]
+                  np.full(int(np.prod(self.shapes[k])), np.nan) for k in self.csv_keys]
         self.csv.write(",".join(f"{v:.17g}" for v in np.concatenate(values)) + "\n")
         self.csv.flush()
+        if time.monotonic() >= self.next_publish or max(self.buffered.values()) == BLOCK_ROWS:
+            self.publish()
+
+    @contextlib.contextmanager
+    def _staged(self, copy: bool):
+        """The next version of the file, open for writing: a copy of the published one (or a new one),
+        renamed over it when the block ends. An OSError names the file; nothing half-written is left."""
+        try:
+            if copy:
+                shutil.copyfile(self.path, self.staging)
+            # this process's own file until the rename: no lock needed, none left behind by a crash
+            with h5py.File(self.staging, "a" if copy else "w", locking=False) as f:
+                if not copy:
+                    f.attrs["format"] = ("fsi-cosim history v2: one row per committed step, SI units "
+                                         "(attribute units)")
+                yield f
+            os.replace(self.staging, self.path)
+        except OSError as exc:
+            raise OSError(exc.errno, exc.strerror or str(exc), str(self.path)) from None
+        finally:
+            try:
+                self.staging.unlink(missing_ok=True)      # after a failure: nothing half-written left
+            except OSError:
+                pass
+
+    def _write_buffered(self, f: h5py.File) -> None:
+        for key, value in self.statics.items():
+            self._write_static(f, key, value)
+        for key, buffer in self.buffers.items():
+            if self.buffered[key] or key not in f:
+                self._append_rows(f, key, buffer[:self.buffered[key]])
+
+    def _clear_buffers(self) -> None:
+        self.statics.clear()
+        for key in self.buffered:
+            self.buffered[key] = 0
+
+    def publish(self) -> None:
+        """Every row so far into `history.h5` (module text). A disk too full for the copy gets the rows
+        appended in place instead (as much as fits; a live reader may then meet a half-written file)."""
+        start = time.monotonic()
+        try:
+            with self._staged(copy=self.published) as f:
+                self._write_buffered(f)
+        except OSError as exc:
+            if exc.errno not in (errno.ENOSPC, errno.EDQUOT) or not self.published:
+                raise
+            try:
+                with h5py.File(self.path, "a", locking=False) as f:
+                    self._write_buffered(f)
+            except OSError as again:
+                raise OSError(again.errno, again.strerror or str(again), str(self.path)) from None
+        self.published = True
+        self._clear_buffers()
+        now = time.monotonic()
+        self.next_publish = now + max(self.publish_interval_s, COPY_COST_FACTOR * (now - start))
 
     def close(self) -> None:
-        if self.file:
-            self.file.close()
-            self.file = None
-        if self.csv:
-            self.csv.close()
-            self.csv = None
+        """The last publication."""
+        try:
+            if self.csv is not None or self.statics:
+                self.publish()
+        finally:
+            if self.csv:
+                self.csv.close()
+                self.csv = None
+
+
+def _datasets(f: h5py.File) -> list[h5py.Dataset]:
+    out = []
+    f.visititems(lambda name, obj: out.append(obj) if isinstance(obj, h5py.Dataset) else None)
+    return out
