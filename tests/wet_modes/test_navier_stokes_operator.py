@@ -5,8 +5,9 @@ Quasi-2D cylinder (D = 0.02 m) in a square box of side 8 D with slip walls, peri
 no_penetration (the potential-flow limit of the impulsive start). Exact bracket: the cylinder in a
 concentric circular container of radius b has C_a = (b^2 + a^2)/(b^2 - a^2), and C_a decreases as the
 container grows (Kelvin's minimum energy), so the square lies between the inscribed (b = 4 D: 1.0317) and
-circumscribed (b = 5.66 D: 1.0157) circles. Measured with the default retraction 0.3 h: C_a = 1.0809,
-1.0299, 1.0092 at D/h = 8, 16, 32 (docs/wet_modes.md); D/h = 16 is asserted inside the bracket.
+circumscribed (b = 5.66 D: 1.0157) circles. Measured with the default retraction 0.3 h and force patches:
+C_a = 1.0796, 1.0253, 1.0062 at D/h = 8, 16, 32 (docs/wet_modes.md); D/h = 16 is asserted inside the
+bracket.
 """
 import numpy as np
 import pytest
@@ -45,7 +46,7 @@ def test_cylinder_in_a_square_box_has_the_potential_flow_added_mass(cylinder16):
     before = fluid.added_mass_statistics().get("right_hand_sides", 0)
     loads = fluid.added_mass_loads(_translations(n))
     c_x, c_y = -loads[0, :, 0].sum() / displaced, -loads[1, :, 1].sum() / displaced
-    assert CIRCUMSCRIBED <= c_x <= INSCRIBED, c_x                 # measured 1.0299
+    assert CIRCUMSCRIBED <= c_x <= INSCRIBED, c_x                 # measured 1.0253
     assert c_y == pytest.approx(c_x, rel=1e-3)                    # the square's symmetry, on 102 points
     # no cross-coupling, up to the force patches' lattice, which does not share the square's symmetry:
     # measured 7.1e-5 of the displaced mass (1e-15 with one unknown per point)
@@ -95,7 +96,7 @@ def test_a_fluid_without_a_body_has_no_operator():
 
 def test_cylinder_near_the_seabed_has_the_exact_potential_flow_added_mass():
     """e/D = 0.25 above a wall, D/h = 16, box 12 D: exact (bipolar coordinates) 1.2588, DNV-RP-F105 1.3911.
-    Measured 1.2615 (+0.22 %; the sweep e/D = 0.1...2 is within +0.8 %, benchmarks/verify_wall_added_mass.py).
+    Measured 1.2557 (-0.24 %; the sweep e/D = 0.1...2 is within 0.41 %, benchmarks/verify_wall_added_mass.py).
     Bound 1 %: the far-field check at e/D = 4 shows the box and the immersed boundary together add +0.9 %."""
     import sys
 
@@ -120,8 +121,9 @@ def test_cylinder_near_the_seabed_has_the_exact_potential_flow_added_mass():
 @pytest.mark.parametrize("levels, bound", [(2, 0.03), (3, 0.01)])
 def test_sphere_has_the_potential_flow_added_mass(tmp_path, levels, bound):
     """C_a = 1/2 in unbounded fluid (docs/references.md §7); the 8 D box with slip walls raises it by
-    O((D/L)^3), ~0.1 %. Base D/h = 2 plus 2 or 3 levels (D/h = 8, 16 at the sphere). Measured: 0.5123
-    (+2.5 %) and 0.5005 (+0.11 %); the bounds are 3 % and 1 %."""
+    O((D/L)^3), ~0.1 %. Base D/h = 2 plus 2 or 3 levels (D/h = 8, 16 at the sphere). Measured with force
+    patches: 0.4985 and 0.4984 (-0.3 %; one unknown per point gave 0.5123 and 0.5005); the bounds are 3 % and
+    1 %, the immersed boundary's effective-surface error at these resolutions."""
     from coupler.case import load_case
     from coupler.registry import solver_factory
     from coupler.solver_api import SolverContext
