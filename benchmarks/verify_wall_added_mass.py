@@ -78,7 +78,7 @@ def main() -> None:
         print(f"{gap:5.2f}  {normal:10.4f}  {parallel:12.4f}  {exact:7.4f}  {dnv:6.4f}  {100 * (normal / exact - 1):+8.2f}  "
               f"{100 * (dnv / exact - 1):+9.2f}  {normal / far_normal:14.4f}  {exact / far_exact:6.4f}")
     print(f"wall time {time.perf_counter() - t0:.1f} s ({stats['cells']} cells, Krylov iterations mean "
-          f"{stats['cgls_iterations_mean']:.1f} per right-hand side)")
+          f"{stats['krylov_iterations_mean']:.1f} per right-hand side)")
 
 
 if __name__ == "__main__":

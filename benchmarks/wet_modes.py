@@ -48,8 +48,8 @@ def run(name: str) -> None:
     print(f"== {name}: {case.name} {' '.join(overrides)}")
     print(f"   wall time {wall:.1f} s (job), fluid operator {fluid.get('wall_time_s', 0):.1f} s on "
           f"{fluid.get('ranks', 1)} rank(s); {fluid.get('cells', 0)} cells, {fluid.get('lagrangian_points', 0)} points")
-    print(f"   {fluid.get('right_hand_sides', 0)} right-hand sides, CGLS iterations mean "
-          f"{fluid.get('cgls_iterations_mean', 0):.1f}, {solves} pressure solves "
+    print(f"   {fluid.get('right_hand_sides', 0)} right-hand sides, Krylov iterations mean "
+          f"{fluid.get('krylov_iterations_mean', 0):.1f}, {solves} pressure solves "
           f"({fluid.get('pressure_iterations_mean', 0):.1f} iterations each), "
           f"{1e3 * fluid.get('wall_time_s', 0) / max(solves, 1):.1f} ms per solve")
     print(f"   subspace iterations {summary['subspace_iterations']}; peak memory of one process {peak_mb:.0f} MB")

@@ -210,7 +210,7 @@ class NavierStokesParticipant(FluidSolver):
             return {"cells": cells, "solves": 0, "wall_time_s": 0.0}
         its = np.asarray(op.iterations, dtype=float)
         return {"cells": cells, "solves": int(op.solves), "right_hand_sides": int(its.size),
-                "cgls_iterations_mean": float(its.mean()) if its.size else 0.0,
+                "krylov_iterations_mean": float(its.mean()) if its.size else 0.0,
                 "pressure_iterations_mean": op.pressure_iterations / max(op.solves, 1),
                 "lagrangian_points": int(self.body.surface.area.size), "constraint": self.body.constraint,
                 "wall_time_s": round(op.wall_time_s, 3)}
