@@ -12,11 +12,11 @@ from coupler.case import load_case
 from coupler.interface_jacobian import AddedMassJacobian
 from coupler.scheme import CouplingScheme
 from coupler.solver_api import SolverContext
-from fluid_solver.standins.added_mass import AddedMassFluid
 from fluid_solver.standins.strip_theory import build as build_strip_theory
 from structure_solver.standins.oscillator import Oscillator
 from structure_solver.timoshenko.participant import build as build_timoshenko
 from tests.conftest import OSCILLATOR_CASE
+from tests.coupler.test_scheme_inprocess import run as run_oscillator
 
 CANTILEVER = Path(__file__).resolve().parents[2] / "cases" / "verification" / "cantilever_strip_theory.yaml"
 
@@ -76,20 +76,6 @@ def test_oscillator_linear_response_is_the_step_derivative():
     loads0, dloads = np.zeros((1, 6)), np.array([[2.0, -1.0, 0.5, 0, 0, 0]])
     difference, predicted = finite_difference_response(structure, loads0, dloads)
     np.testing.assert_allclose(predicted, difference, rtol=1e-12, atol=1e-15)
-
-
-def run_oscillator(case, steps):
-    structure = Oscillator(7.3, 2900.0, x0=(0.01, 0, 0))
-    fluid = AddedMassFluid(21.9)
-    fluid.initialize(structure.interface(), structure.initial_kinematics())
-    scheme = CouplingScheme(case["coupling"])
-    scheme.initialize(structure.initial_kinematics())
-    results, dt = [], case["time"]["dt"]
-    for step in range(1, steps + 1):
-        results.append(scheme.advance(fluid, structure, step, (step - 1) * dt, dt))
-        fluid.commit()
-        structure.commit()
-    return results
 
 
 @pytest.mark.parametrize("source", ["added_mass", "fluid_step"])
