@@ -145,7 +145,8 @@ def cmd_launch(args) -> int:
 
 
 def write_convergence_plot(results: Path) -> None:
-    """convergence.png with the results (also of a failed run: its history keeps the completed steps)."""
+    """convergence.png with the results (also of a failed run: its history keeps the completed steps; an
+    interrupted run's by `fsi postprocess` or when it is resumed to the end)."""
     if not (results / "history.h5").is_file():
         return
     from postprocess.plots import plot_convergence
@@ -191,7 +192,10 @@ def cmd_run(args) -> int:
         interruption = launcher.Interruption()
         code, tail = launcher.run_mpmd(cmd, case["coupling"]["stop_timeout_s"], env, interruption)
         summary = launcher.conclude_summary(results, code, tail, interruption)
-        write_convergence_plot(results)
+        if summary["status"] != "interrupted":
+            # not after a stop signal: the plot (matplotlib) took 2-3 s of the 5 s a stop may take; the
+            # resumed run, or `fsi postprocess`, writes it
+            write_convergence_plot(results)
         return _report_run(case, results, summary, code, interruption)   # the postprocess under the lock too
     finally:
         lock.release()
@@ -334,6 +338,7 @@ def cmd_postprocess(args) -> int:
                               method=getattr(args, "method", "era"), band_hz=getattr(args, "band", None))
     except NothingToAnalyse as exc:
         raise UsageError(f"{exc}: `fsi postprocess` analyses probe displacements (a pluck test)") from None
+    write_convergence_plot(results)
     table = out.get("table") if isinstance(out, dict) else None
     if table:
         print(table)
