@@ -127,7 +127,7 @@ class IQNILS(Acceleration):
     def __init__(self, initial_relaxation: float, reused_steps: int = 8, filter: str = "qr2",
                  filter_limit: float = 1e-3, jacobian=None):
         super().__init__()
-        self.jacobian = jacobian        # an AddedMassJacobian (set up by the scheme), or None
+        self.jacobian = jacobian        # an InterfaceJacobian (set up by the scheme), or None
         self.omega0 = float(initial_relaxation)
         self.reused_steps = int(reused_steps)
         self.filter = filter
@@ -237,9 +237,9 @@ def from_case(spec: dict) -> Acceleration:
     if method == "iqn-ils":
         jacobian = None
         if spec["initial_jacobian"] != "none":
-            from coupler.interface_jacobian import AddedMassJacobian
+            from coupler.interface_jacobian import InterfaceJacobian
 
-            jacobian = AddedMassJacobian(spec["added_mass_modes"], spec["initial_jacobian"])
+            jacobian = InterfaceJacobian(spec["added_mass_modes"], spec["initial_jacobian"])
         return IQNILS(spec["initial_relaxation"], spec["reused_steps"], spec["filter"], spec["filter_limit"],
                       jacobian)
     raise ValueError(f"unknown acceleration {method!r}")

@@ -1,7 +1,8 @@
-"""The interface Jacobian that the fluid's added-mass operator implies (IQN-ILS `initial_jacobian: added_mass`).
+"""The interface Jacobian of IQN-ILS's `initial_jacobian`: from the fluid's added-mass operator (`added_mass`)
+or from the fluid's step response measured on the same shapes (`fluid_step`, coupler/scheme.py).
 
 Serial Dirichlet-Neumann coupling iterates x -> x~ = S(F(x)) on the interface kinematics x (n, 12). Its
-residual R(x) = S(F(x)) - x has the Jacobian R' = S' F' - I (docs/design.md §8, "Coupling with the operator"):
+residual R(x) = S(F(x)) - x has the Jacobian R' = S' F' - I (docs/design.md §6.4):
 * F' -- the fluid's loads per change of the kinematics within a step. At the pluck test's amplitudes the
   dominant part is the added mass: d loads = -M_a (da/dv) dv, with da/dv [1/s] the fluid's time
   discretisation (3 / (2 dt) for BDF2) and dv the velocity block (linear and angular) of dx;
@@ -26,8 +27,8 @@ VELOCITY_ROWS = slice(6, 12)     # linear and angular velocity in a kinematics r
 RANK_FLOOR = 1.0e-10
 
 
-class AddedMassJacobian:
-    """R'^-1 from the added-mass operator: `set_operator` once, `set_response` per dt, `kappa` per step."""
+class InterfaceJacobian:
+    """R'^-1 from a sampled added mass: `set_operator` once, `set_response` per dt, `kappa` per step."""
 
     def __init__(self, modes: int, source: str = "added_mass"):
         self.modes = int(modes)         # basis size asked of the structure

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from coupler.case import load_case
-from coupler.interface_jacobian import AddedMassJacobian
+from coupler.interface_jacobian import InterfaceJacobian
 from coupler.scheme import CouplingScheme
 from coupler.solver_api import SolverContext
 from fluid_solver.standins.strip_theory import build as build_strip_theory
@@ -28,7 +28,7 @@ def test_woodbury_inverse_equals_dense_inverse():
     M_a = rng.standard_normal((6 * n, 6 * n))
     M_a = M_a @ M_a.T                                       # symmetric positive definite
     loads = -(M_a @ B.reshape(m, -1).T).T.reshape(m, n, 6)
-    jac = AddedMassJacobian(m)
+    jac = InterfaceJacobian(m)
     figures = jac.set_operator(B, loads)
     assert figures["rank"] == m and figures["asymmetry"] < 1e-12
     S = 1e-4 * rng.standard_normal((12 * n, 6 * n))         # a structure's step compliance
