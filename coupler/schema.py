@@ -226,13 +226,16 @@ def check_semantics(data: dict, error) -> None:
 
 
 def check_added_mass_jacobian(data: dict, error) -> None:
-    """`initial_jacobian: added_mass` needs the fluid's operator and the structure's vacuum modes and
-    linearised step response (solver capabilities the registry can tell before launch)."""
+    """`initial_jacobian` needs the fluid's d a / d v (and for added_mass its operator) and the structure's
+    vacuum modes and linearised step response (solver capabilities the registry can tell before launch)."""
     key = ("coupling", "acceleration", "initial_jacobian")
     fluid = registry.solver_class("fluid", data["fluid"]["solver"])
     source = data["coupling"]["acceleration"]["initial_jacobian"]
-    if fluid is not None and not fluid.supports_added_mass():      # fluid_step needs acceleration_per_velocity
-        raise error(key, f"{source} needs the fluid's added-mass operator, and the fluid solver "
+    if fluid is not None and not fluid.supports_acceleration_per_velocity():
+        raise error(key, f"{source} needs the fluid's time discretisation rate d a / d v, and the fluid solver "
+                         f"{data['fluid']['solver']!r} does not state it (use none)")
+    if fluid is not None and source == "added_mass" and not fluid.supports_added_mass():
+        raise error(key, f"added_mass needs the fluid's added-mass operator, and the fluid solver "
                          f"{data['fluid']['solver']!r} has none (use none)")
     structure = registry.solver_class("structure", data["structure"]["solver"])
     if structure is not None and not (structure.supports_wet_modes() and structure.supports_linear_response()):

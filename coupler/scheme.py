@@ -11,6 +11,7 @@ import numpy as np
 
 from coupler import acceleration as acceleration_methods
 from coupler.convergence import Measure, MeasureResult, evaluate_all
+from coupler.interface_jacobian import VELOCITY_ROWS
 from coupler.predictor import Predictor
 
 
@@ -134,6 +135,6 @@ class CouplingScheme:
         for j, shape in enumerate(basis):
             eps = 1e-4 / max(np.abs(shape).max(), 1e-300)
             perturbed = np.array(x, dtype=float)
-            perturbed[:, 6:12] += eps * shape
+            perturbed[:, VELOCITY_ROWS] += eps * shape
             loads[j] = (np.asarray(fluid.solve(perturbed), dtype=float) - base) / (eps * kappa)
         return loads

@@ -230,11 +230,15 @@ class FluidSolver(StepSolver):
         interface velocity at t + dt into the acceleration the fluid reacts to: 1/dt for BDF1,
         (1 + 2 w) / ((1 + w) dt) for variable-step BDF2 (w = dt / dt_prev). With `added_mass_loads` it
         gives the fluid's load Jacobian within a step: d loads = -M_a (d a / d v) d v."""
-        raise AddedMassUnsupported(f"the fluid solver {type(self).__name__} has no added-mass operator")
+        raise AddedMassUnsupported(f"the fluid solver {type(self).__name__} does not state its d a / d v")
 
     @classmethod
     def supports_added_mass(cls) -> bool:
         return cls.added_mass_loads is not FluidSolver.added_mass_loads
+
+    @classmethod
+    def supports_acceleration_per_velocity(cls) -> bool:
+        return cls.acceleration_per_velocity is not FluidSolver.acceleration_per_velocity
 
 
 @dataclass

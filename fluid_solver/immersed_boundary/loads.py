@@ -74,6 +74,13 @@ def internal_fluid_inertia_from_acceleration(interface, kinematics: np.ndarray, 
     mass = density * area * length                                      # internal fluid per element [kg]
     # momentum rate (mass / L) a(xi) along the centre line, a linear between the nodes: a line load
     force_a, force_b = interface_map.line_load_shares(acceleration[:, 0:3])
+    loads = np.zeros((n, LOADS_WIDTH))
+    if constraint == "no_penetration":            # the lateral part only, no rotary inertia
+        force_a = force_a - np.sum(force_a * tangent, axis=1)[:, None] * tangent
+        force_b = force_b - np.sum(force_b * tangent, axis=1)[:, None] * tangent
+    loads[:, 0:3] = interface_map.elements_to_nodes(mass[:, None] * force_a, mass[:, None] * force_b)
+    if constraint == "no_penetration":
+        return loads
     # rotary inertia of the rigid sections, rho A R^2/4 (I + t t^T) per length, R = D / 2, same weights
     alpha_a, alpha_b = interface_map.line_load_shares(acceleration[:, 3:6])
     inertia = density * area * (0.25 * diameter) ** 2 * length
@@ -82,14 +89,8 @@ def internal_fluid_inertia_from_acceleration(interface, kinematics: np.ndarray, 
         axial = np.sum(alpha_share * tangent, axis=1)[:, None] * tangent
         return inertia[:, None] * (alpha_share + axial)
 
-    loads = np.zeros((n, LOADS_WIDTH))
-    if constraint == "no_penetration":
-        def lateral(share):
-            return share - np.sum(share * tangent, axis=1)[:, None] * tangent
-
-        loads[:, 0:3] = interface_map.elements_to_nodes(mass[:, None] * lateral(force_a),
-                                                        mass[:, None] * lateral(force_b))
-        return loads
+    loads[:, 3:6] = interface_map.elements_to_nodes(section(alpha_a), section(alpha_b))
+    return loads
     loads[:, 0:3] = interface_map.elements_to_nodes(mass[:, None] * force_a, mass[:, None] * force_b)
     loads[:, 3:6] = interface_map.elements_to_nodes(section(alpha_a), section(alpha_b))
     return loads

@@ -52,8 +52,8 @@ class ForcePatches:
 
     Patches are the points in the cubes of a lattice of side `spacing` [m]. The lattice does not share the
     body's symmetries: measured, the quasi-2D cylinder's x-y cross-coupling is 7e-5 of its added mass
-    (D/h = 16), the two bending directions of a pipe at D/h = 5 differ by 4 % (at D/h = 10 and above by
-    less than 1 %; docs/wet_modes.md). (Patches in each beam element's tube coordinates keep a pipe's
+    (D/h = 16), the two bending directions of a pipe differ by 4 % at D/h = 5 and by 0.2 % at D/h = 10
+    (docs/wet_modes.md). (Patches in each beam element's tube coordinates keep a pipe's
     symmetry, but fail on bodies that are not tubes: the sphere's C_a came out 15-23 % low.)
     spacing 0: one unknown per point (R = identity)."""
 
@@ -137,8 +137,9 @@ class ImpulsiveAddedMass:
         self._phi.set(0.0)
         ksp = grid.pressure_ksp.ksp
         saved = ksp.getTolerances()
-        # the pressure solve need only be a few digits better than the outer CGLS (the time step's 1e-10
-        # is for the divergence over thousands of steps); measured on the cylinder: C_a changes by 1e-8
+        # the pressure solve need only be a few digits better than the outer Krylov iteration (the time
+        # step's 1e-10 is for the divergence over thousands of steps); measured on the cylinder: C_a changes
+        # by 1e-8
         ksp.setTolerances(rtol=PRESSURE_RTOL_FACTOR * self.rtol)
         try:
             grid.pressure_ksp.solve(self._rhs, self._phi)
