@@ -7,6 +7,7 @@
 # Box 8 D x 8 D with slip walls (confinement raises the potential part of C_a by 1.6-3.2 %: concentric-
 # container bounds (R^2 + a^2)/(R^2 - a^2) for the inscribed and circumscribed circles), z periodic over
 # 2 cells, spanned by the cylinder (its ends stay open). D/h = 16, 100 steps per period, 3 periods.
+# The immersed boundary's keys are left at their defaults.
 # Analysis: benchmarks/verify_oscillating_cylinder.py (least-squares fit of /interface/force_total[:, 0]
 # over periods 2-3 against -m_a a - c v); measured figures in docs/fsi.md.
 case: oscillating_cylinder
@@ -23,7 +24,7 @@ fluid:
   domain: {lower: [-0.08, -0.08, 0.0], upper: [0.08, 0.08, 0.0025]}
   base_cells: [128, 128, 2]
   boundaries: {x_min: slip, x_max: slip, y_min: slip, y_max: slip, z_min: periodic, z_max: periodic}
-  immersed_boundary: {surface: generated, forcing_iterations: 10, kernel: roma3, retraction: 0.3}
+  immersed_boundary: {surface: generated}    # the defaults: IB projection, retraction 0.5 h (docs/fsi.md)
 structure:
   solver: prescribed
   ranks: 1

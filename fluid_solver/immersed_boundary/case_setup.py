@@ -3,9 +3,11 @@ spacing, and the surface itself (used by the Navier-Stokes participant and by `f
 
 Keys (all optional; `IMMERSED_BOUNDARY_PROPERTIES` is the JSON-schema fragment for the fluid schema):
   surface            "generated" (tube around the beam) or an STL path relative to the case file
+  forcing            "projection" (the IB projection) | "direct" (multi-direct forcing)
   forcing_iterations N_f of multi-direct forcing
   kernel             "roma3" | "peskin4"
-  retraction         Breugem's inward retraction of the points, in finest-level grid spacings (0.3)
+  retraction         Breugem's inward retraction of the points, in finest-level grid spacings
+                     (default 0.5 no_slip, 0.3 no_penetration)
   spacing            Lagrangian point spacing, in finest-level grid spacings (1.0)
   constraint         "no_slip" | "no_penetration" (free slip: force the normal velocity only)
 """
@@ -18,12 +20,25 @@ import numpy as np
 IMMERSED_BOUNDARY_PROPERTIES = {
     "surface": {"type": "string", "default": "generated",
                 "description": "'generated' from the beam's cross-sections, or an STL file [m] (relative to the case)"},
+    "forcing": {"enum": ["projection", "direct"], "default": "projection",
+                "description": "projection: the IB projection, forces and pressure solved together so the "
+                               "velocity after the step meets the constraint (projection_rtol); direct: "
+                               "multi-direct forcing before the projection (forcing_iterations), whose slip "
+                               "after the step grows with nu dt/h^2 (docs/fsi.md)"},
+    "projection_rtol": {"type": "number", "exclusiveMinimum": 0.0, "maximum": 0.1, "default": 1.0e-3,
+                        "description": "forcing projection: the constraint's residual after the step, relative "
+                                       "to the points' velocity scale (patch means, weighted RMS)"},
+    "projection_max_iterations": {"type": "integer", "minimum": 1, "default": 200,
+                                  "description": "forcing projection: CG iterations per step (one pressure "
+                                                 "solve each)"},
     "forcing_iterations": {"type": "integer", "minimum": 1, "default": 3,
-                           "description": "multi-direct-forcing iterations per time step"},
+                           "description": "forcing direct: multi-direct-forcing iterations per time step"},
     "kernel": {"enum": ["roma3", "peskin4"], "default": "roma3", "description": "regularised delta"},
-    "retraction": {"type": "number", "minimum": 0.0, "default": 0.3,
+    "retraction": {"type": ["number", "null"], "minimum": 0.0, "default": None,
                    "description": "Breugem's inward retraction of the Lagrangian points, in grid spacings h "
-                                  "of the finest level (0 = points on the surface)"},
+                                  "of the finest level (0 = points on the surface); default (null) 0.5 for "
+                                  "no_slip, 0.3 for no_penetration: where each constraint's effective surface "
+                                  "meets the body (docs/fsi.md, docs/wet_modes.md)"},
     "spacing": {"type": "number", "exclusiveMinimum": 0.0, "default": 1.0,
                 "description": "distance between Lagrangian points, in grid spacings h of the finest level"},
     "constraint": {"enum": ["no_slip", "no_penetration"], "default": "no_slip",
@@ -35,23 +50,30 @@ IMMERSED_BOUNDARY_PROPERTIES = {
     "operator_max_iterations": {"type": "integer", "minimum": 1, "default": 500,
                                 "description": "added-mass operator: CG iterations per right-hand side (one pressure solve each; CGLS with two when operator_force_spacing is 0)"},
     "operator_force_spacing": {"type": "number", "minimum": 0, "default": 1.5,
-                               "description": "added-mass operator: side of the patches of Lagrangian points that "
-                                              "share one force unknown, in finest-level grid spacings h (the "
-                                              "constraints stay at every point); 0: one unknown per point"},
-    "viscous_forcing": {"enum": ["implicit", "explicit"], "default": "explicit",
-                        "description": "implicit: each forcing iteration's velocity change goes through the "
-                                       "implicit viscous operator (the force is part of the viscous step); "
-                                       "explicit: added to u* after the viscous step (plain direct forcing, "
-                                       "the default: implicit measured no better, docs/fsi.md)"},
+                               "description": "added-mass operator and forcing projection: side of the patches "
+                                              "of Lagrangian points that share one force unknown, in "
+                                              "finest-level grid spacings h (the constraints stay at every "
+                                              "point); 0: one unknown per point"},
+    "viscous_forcing": {"enum": ["implicit", "explicit"], "default": "implicit",
+                        "description": "implicit: the force's velocity change goes through the implicit "
+                                       "viscous operator (the force is part of the viscous step); explicit: "
+                                       "added to u* after the viscous step, which leaves an O(nu dt/h^2) "
+                                       "splitting error in the forces (docs/fsi.md)"},
 }
 
 _DEFAULTS = {key: spec["default"] for key, spec in IMMERSED_BOUNDARY_PROPERTIES.items()}
+#: the retraction [h] at which the measured added mass meets the exact one: no_slip with the IB projection,
+#: the Stokes cylinder at D/h = 8 and 16 (zero error at 0.53 h and 0.47 h, docs/fsi.md); no_penetration, the
+#: impulsive (potential-flow) added mass of the sphere and the cylinder (docs/wet_modes.md)
+RETRACTION_DEFAULT_H = {"no_slip": 0.5, "no_penetration": 0.3}
 
 
 def immersed_boundary_config(fluid: dict) -> dict:
     """The `immersed_boundary` keys of a fluid section with defaults filled in."""
     config = dict(_DEFAULTS)
     config.update(fluid.get("immersed_boundary") or {})
+    if config.get("retraction") is None:
+        config["retraction"] = RETRACTION_DEFAULT_H.get(config.get("constraint"), RETRACTION_DEFAULT_H["no_slip"])
     unknown = set(config) - set(_DEFAULTS)
     if unknown:
         raise ValueError(f"unknown immersed_boundary keys {sorted(unknown)}")

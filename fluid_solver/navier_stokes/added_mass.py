@@ -31,143 +31,42 @@ from coupler.solver_api import KINEMATICS_FIELDS
 
 from ..immersed_boundary.kinematics import surface_motion
 from ..immersed_boundary.loads import immersed_boundary_loads, internal_fluid_inertia_from_acceleration
+from .ib_projection import ConstrainedProjection
 
 log = logging.getLogger(__name__)
-#: pressure-solve tolerance inside the operator, relative to operator_rtol
-PRESSURE_RTOL_FACTOR = 1.0e-3
 
 
 class AddedMassNotConverged(RuntimeError):
     """The constrained projection did not reach its tolerance."""
 
 
-class ForcePatches:
-    """The force unknowns of the operator: one per patch of Lagrangian points, constant over the patch
-    (R: patch -> points), with the patch-volume-weighted mean as the adjoint (R*: points -> patches).
-
-    Why: the constraints stay at every point, but forces on points closer than the kernels can separate
-    are nearly redundant unknowns -- patterns oscillating at the point spacing that move almost no fluid.
-    They make the Schur complement nearly singular and its solution ill-posed; unknowns ~1.5 h apart
-    remove them (see ImpulsiveAddedMass.solve).
-
-    Patches are the points in the cubes of a lattice of side `spacing` [m]. The lattice does not share the
-    body's symmetries: measured, the quasi-2D cylinder's x-y cross-coupling is 7e-5 of its added mass
-    (D/h = 16), the two bending directions of a pipe differ by 4 % at D/h = 5 and by 0.2 % at D/h = 10
-    (docs/wet_modes.md). (Patches in each beam element's tube coordinates keep a pipe's
-    symmetry, but fail on bodies that are not tubes: the sphere's C_a came out 15-23 % low.)
-    spacing 0: one unknown per point (R = identity)."""
-
-    def __init__(self, index: np.ndarray, weights: np.ndarray):
-        self.index = np.asarray(index, dtype=np.int64)
-        self.count = int(self.index.max()) + 1 if self.index.size else 0
-        self.identity = bool(self.count == self.index.size and np.array_equal(self.index, np.arange(self.count)))
-        self.point_weights = weights
-        total = np.bincount(self.index, weights=weights, minlength=self.count)
-        self.weights = total                                   # patch volumes [m^3] (0: no active point)
-        self._inverse = np.divide(1.0, total, out=np.zeros_like(total), where=total > 0)
-
-    @classmethod
-    def in_cubes(cls, positions: np.ndarray, weights: np.ndarray, spacing: float) -> "ForcePatches":
-        """The points in each cube of side `spacing` [m] of a lattice aligned with the axes form a patch."""
-        if spacing <= 0:
-            return cls(np.arange(len(positions)), weights)
-        keys = np.floor(np.asarray(positions) / spacing).astype(np.int64)
-        _, index = np.unique(keys, axis=0, return_inverse=True)
-        return cls(index.ravel(), weights)
-
-    def to_points(self, x: np.ndarray) -> np.ndarray:
-        return x if self.identity else x[self.index]
-
-    def mean(self, y: np.ndarray) -> np.ndarray:
-        """R*: the dV_L-weighted mean over each patch of point values y (nL,) or (nL, 3)."""
-        if self.identity:
-            return y
-        wy = (self.point_weights[:, None] * y.reshape(len(self.index), -1))
-        sums = np.stack([np.bincount(self.index, weights=wy[:, k], minlength=self.count)
-                         for k in range(wy.shape[1])], axis=1)
-        return (sums * self._inverse[:, None]).reshape((self.count,) + y.shape[1:])
-
-
 class ImpulsiveAddedMass:
     """solver: NavierStokesSolver (either discretisation); body: ImmersedBody already placed (move) at
     `kinematics` (n, 12); rtol: relative residual (of the Galerkin system; of the normal equations with
-    one unknown per point), weighted L2; max_iterations: per right-hand side; force_spacing: side [m] of the force patches
-    (ForcePatches; 0: one force unknown per point)."""
+    one unknown per point), weighted L2; max_iterations: per right-hand side; force_spacing: side [m] of the
+    force patches (ForcePatches; 0: one force unknown per point)."""
 
     def __init__(self, solver, body, kinematics: np.ndarray, rtol: float, max_iterations: int,
                  force_spacing: float = 0.0):
         self.solver, self.body = solver, body
         self.kinematics = np.array(kinematics, dtype=float).reshape(-1, 12)
         self.rtol, self.max_iterations = float(rtol), int(max_iterations)
-        ops = body.operators
-        self.weights = ops.lagrangian_volume * body.inside          # points outside the domain: no force
-        self.normals = body.normals if body.constraint == "no_penetration" else None
-        active = (self.weights > 0).astype(float)
-        self._mask = active if self.normals is not None else active[:, None]   # the unknowns' shape
-        self._point_mask = active[:, None]
-        self.patches = ForcePatches.in_cubes(body.positions, self.weights, float(force_spacing))
-        s = solver
-        self.grid = solver.discretisation
-        self._vec = [v.duplicate() for v in s.u]
-        self._tmp = [v.duplicate() for v in s.u]
-        self._rhs = s.p.duplicate()
-        self._phi = s.p.duplicate()
-        self._frozen = [np.asarray(self.grid.dir_mask[d], dtype=bool).ravel() for d in range(3)]
-        self.solves = 0
-        self.pressure_iterations = 0
+        self.projection = ConstrainedProjection(solver, body, force_spacing, rtol)
+        self.patches = self.projection.patches
         self.iterations: list[int] = []
         self.wall_time_s = 0.0
 
-    # -- the Schur complement -------------------------------------------------------------------------------
-    def _to_force(self, x: np.ndarray) -> np.ndarray:
-        """Unknowns (nL,) normal or (nL, 3) -> point forces (nL, 3), zero at points that take no part."""
-        force = x[:, None] * self.normals if self.normals is not None else x
-        return force * self._point_mask
+    @property
+    def solves(self) -> int:
+        return self.projection.solves
 
-    def _constrain(self, velocity: np.ndarray) -> np.ndarray:
-        return np.sum(velocity * self.normals, axis=1) if self.normals is not None else velocity
-
-    def _project(self) -> None:
-        """self._vec <- P self._vec (one pressure solve; the body-free projection of the solver)."""
-        grid = self.grid
-        self._rhs.set(0.0)
-        for d in range(3):
-            grid.D_proj[d].multAdd(self._vec[d], self._rhs, self._rhs)
-        self._rhs.scale(-1.0)
-        self._phi.set(0.0)
-        ksp = grid.pressure_ksp.ksp
-        saved = ksp.getTolerances()
-        # the pressure solve need only be a few digits better than the outer Krylov iteration (the time
-        # step's 1e-10 is for the divergence over thousands of steps); measured on the cylinder: C_a changes
-        # by 1e-8
-        ksp.setTolerances(rtol=PRESSURE_RTOL_FACTOR * self.rtol)
-        try:
-            grid.pressure_ksp.solve(self._rhs, self._phi)
-        finally:
-            ksp.setTolerances(*saved)
-        self.solves += 1
-        self.pressure_iterations += grid.pressure_ksp.iterations
-        for d in range(3):
-            grid.G[d].mult(self._phi, self._tmp[d])
-            self._vec[d].axpy(-1.0, self._tmp[d])
+    @property
+    def pressure_iterations(self) -> int:
+        return self.projection.pressure_iterations
 
     def apply(self, x: np.ndarray) -> np.ndarray:
         """C J P S C^T x for one right-hand side (masked by the point weights)."""
-        ops = self.body.operators
-        spread = ops.spread(self._to_force(x))
-        for d in range(3):
-            values = np.ravel(spread[d]).copy()
-            values[self._frozen[d]] = 0.0                # Dirichlet faces keep their value
-            self._vec[d].setArray(values)
-        self._project()
-        faces = [self._vec[d].getArray(readonly=True) for d in range(3)]
-        velocity = ops.interpolate(faces)
-        comm = self.body.comm
-        if comm is not None and comm.Get_size() > 1:
-            from mpi4py import MPI
-
-            comm.Allreduce(MPI.IN_PLACE, velocity, op=MPI.SUM)
-        return self._constrain(velocity) * self._mask
+        return self.projection.apply(x)
 
     # -- the operator -----------------------------------------------------------------------------------
     def targets(self, accelerations: np.ndarray) -> np.ndarray:
@@ -178,7 +77,7 @@ class ImpulsiveAddedMass:
             kin[:, KINEMATICS_FIELDS["velocity"]] = a[:, 0:3]
             kin[:, KINEMATICS_FIELDS["angular_velocity"]] = a[:, 3:6]
             _, velocity = surface_motion(self.body.surface, self.body.interface, kin)
-            out.append(self._constrain(velocity) * self._mask)
+            out.append(self.projection.constrain(velocity))
         return np.stack(out)
 
     def solve(self, targets: np.ndarray) -> np.ndarray:
@@ -214,35 +113,22 @@ class ImpulsiveAddedMass:
             f"operator_max_iterations ({self.max_iterations}) or check the grid resolves the body")
 
     def _galerkin(self, targets: np.ndarray) -> np.ndarray:
-        patches = self.patches
-        wp = patches.weights if self.normals is not None else patches.weights[:, None]
-
-        def dot(a, b):
-            return float(np.sum(wp * a * b))
-
+        projection, patches = self.projection, self.patches
         out = np.zeros_like(targets)
         for j, target in enumerate(targets):
-            rhs = patches.mean(target)
-            norm0 = np.sqrt(dot(rhs, rhs))
-            x, r = np.zeros_like(rhs), rhs.copy()
-            p, rr = r.copy(), dot(r, r)
-            its = 0
-            while np.sqrt(rr) > self.rtol * norm0 and its < self.max_iterations:
-                q = patches.mean(self.apply(patches.to_points(p)))
-                alpha = rr / dot(p, q)
-                x += alpha * p
-                r -= alpha * q
-                rr, previous = dot(r, r), rr
-                p = r + (rr / previous) * p
-                its += 1
+            tolerance = self.rtol * projection.norm(patches.mean(target))
+            start = np.zeros((patches.count,) + target.shape[1:])
+            z, its, residual = projection.conjugate_gradients(start, target, tolerance, self.max_iterations)
             self.iterations.append(its)
-            if np.sqrt(rr) > self.rtol * norm0:
-                raise self._not_converged(np.sqrt(rr) / max(norm0, 1e-300), its, "CG")
-            out[j] = patches.to_points(x)
+            left = projection.norm(patches.mean(residual))
+            if left > tolerance:
+                raise self._not_converged(left / max(tolerance / self.rtol, 1e-300), its, "CG")
+            out[j] = patches.to_points(z)
         return out
 
     def _least_squares(self, targets: np.ndarray) -> np.ndarray:
-        w = self.weights if self.normals is not None else self.weights[:, None]
+        weights = self.projection.weights
+        w = weights if self.projection.normals is not None else weights[:, None]
 
         def dot(a, b):
             return float(np.sum(w * a * b))
@@ -277,7 +163,7 @@ class ImpulsiveAddedMass:
         s, body = self.solver, self.body
         out = np.zeros_like(accelerations)
         for j, a in enumerate(accelerations):
-            out[j] = (immersed_boundary_loads(self._to_force(unknowns[j]), body.operators.lagrangian_volume,
+            out[j] = (immersed_boundary_loads(self.projection.to_force(unknowns[j]), body.operators.lagrangian_volume,
                                               s.rho, body.positions, body.surface, body.interface, self.kinematics)
                       + internal_fluid_inertia_from_acceleration(body.interface, self.kinematics, a, s.rho,
                                                                  body.constraint))

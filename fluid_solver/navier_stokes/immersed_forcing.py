@@ -1,32 +1,129 @@
-"""The immersed boundary's body-forcing hook of the projection stepper: multi-direct forcing of u*.
+"""The immersed boundary's body-forcing hook of the projection stepper.
 
-    solver.body_forcing = ImmersedForcing(body, viscous_forcing="explicit")
+    solver.body_forcing = ImmersedForcing(body, method="projection", force_spacing=1.5 * h)
 
 The stepper calls it after the viscous predictor with the three Vecs of u* (owned faces) and the BDF
-coefficient a0 of the step; the forcing's time step is 1 / a0, so that the accumulated Eulerian force
-density is the f of the discrete momentum equation a0 u^{n+1} + ... = f. The body (ImmersedBody, layout
-"owned") must sit on the discretisation's `immersed_box()` / `immersed_face_map()`; the caller moves it
-(`body.move`) before the step and asks for its loads after. The prescribed faces (the discretisation's
-`dir_mask`: walls, inflow) are left alone.
+coefficient a0 of the step; the force it adds is the f of the discrete momentum equation
+a0 u^{n+1} + ... = f. The body (ImmersedBody, layout "owned") must sit on the discretisation's
+`immersed_box()` / `immersed_face_map()`; the caller moves it (`body.move`) before the step and asks for its
+loads after. The prescribed faces (the discretisation's `dir_mask`: walls, inflow) are left alone.
+
+Two methods (docs/fsi.md):
+- "projection" (the default): the IB projection (ib_projection.py). The force is solved together with the
+  stepper's projection that follows, so u^{n+1} meets the constraint at the points (to `rtol` of the
+  points' velocity scale, patch by patch) and is divergence free. Costs one pressure solve per CG iteration
+  plus one; warm-started from the previous step's force.
+- "direct": multi-direct forcing of u* (N_f iterations, forcing time step 1/a0) before the projection,
+  which then takes part of the forcing away again: the slip after the step grows with nu dt / h^2.
 """
 from __future__ import annotations
 
+import logging
+
 import numpy as np
 
+from ..immersed_boundary.forcing import ForcingResult
+from .ib_projection import ConstrainedProjection
+
+log = logging.getLogger(__name__)
+
 VISCOUS_FORCING = ("explicit", "implicit")
+FORCING_METHODS = ("projection", "direct")
 
 
 class ImmersedForcing:
-    """viscous_forcing: "explicit" (the forcing acts on u* after the viscous solve) or "implicit" (each
-    forcing iteration's velocity increment is diffused by the predictor's own Helmholtz operator)."""
+    """method: "projection" | "direct"; viscous_forcing ("direct" only): "explicit" (the forcing acts on u*
+    after the viscous solve) or "implicit" (each forcing iteration's velocity increment is diffused by the
+    predictor's own Helmholtz operator); force_spacing [m], rtol, max_iterations ("projection" only): the
+    force patches' side, the constraint's tolerance relative to the points' velocity scale and the CG
+    iterations per step (force_spacing None: 1.5 h of the body's box)."""
 
-    def __init__(self, body, viscous_forcing: str = "explicit"):
+    def __init__(self, body, viscous_forcing: str = "explicit", method: str = "projection",
+                 force_spacing: float | None = None, rtol: float = 1.0e-3, max_iterations: int = 200):
         if viscous_forcing not in VISCOUS_FORCING:
             raise ValueError(f"viscous_forcing must be one of {VISCOUS_FORCING}, not {viscous_forcing!r}")
+        if method not in FORCING_METHODS:
+            raise ValueError(f"forcing method must be one of {FORCING_METHODS}, not {method!r}")
         self.body = body
         self.viscous_forcing = viscous_forcing
+        self.method = method
+        if force_spacing is None:                  # 1.5 h of the body's grid, the case default
+            force_spacing = 1.5 * float(np.min(body.box.dx))
+        if method == "projection" and force_spacing <= 0:
+            raise ValueError("the IB projection needs force patches (force_spacing > 0): with one unknown per "
+                             "point its Schur complement is singular (ib_projection.py)")
+        self.force_spacing, self.rtol, self.max_iterations = float(force_spacing), float(rtol), int(max_iterations)
+        self._projection = None
+        self._projection_grid = None
+        # F_L of the last call per step index (solver.steps at the call): a step warm-starts from the step
+        # before it (the one its coupling iterations all restart from), so a coupling iteration stays a
+        # pure function of the saved state and its input
+        self.solutions: dict[int, np.ndarray] = {}
+        self.last_iterations = 0
+        self._warned = False
 
     def __call__(self, solver, u_star, dt, a0) -> None:
+        if self.method == "direct":
+            self._direct(solver, u_star, a0)
+        else:
+            self._project(solver, u_star, a0)
+
+    # -- the IB projection ------------------------------------------------------------------------------
+    def projection_for(self, solver) -> ConstrainedProjection:
+        """The constrained projection on the solver's current grid (made again after a regrid)."""
+        if self._projection is None or self._projection_grid is not solver.discretisation:
+            if self._projection is not None:
+                self._projection.destroy()
+            self._projection = ConstrainedProjection(solver, self.body, self.force_spacing, self.rtol)
+            self._projection_grid = solver.discretisation
+        self._projection.refresh()
+        return self._projection
+
+    def warm_start(self, steps: int) -> np.ndarray | None:
+        """F_L [m/s^2] at the points (the constrained components) that a step taken from `steps` steps
+        done starts from: the solution of the step before it, if known. (Extrapolating the two steps before
+        it doubled the CG iterations on the Stokes cylinder, 7.1 -> 15.5 per step at 25 steps per period:
+        the weakly determined patch components differ from step to step and do not extrapolate.)"""
+        return self.solutions.get(steps - 1)
+
+    def _project(self, solver, u_star, a0) -> None:
+        projection = self.projection_for(solver)
+        patches = projection.patches
+        shape = (patches.index.size,) if projection.normals is not None else (patches.index.size, 3)
+        previous = self.warm_start(solver.steps)
+        if previous is not None and previous.shape == shape:
+            start = patches.mean(previous / a0)              # stored as F_L [m/s^2]: the step's a0 may differ
+        else:
+            start = np.zeros((patches.count,) + shape[1:])
+        diffusion = (solver.helmholtz_solvers(a0) if self.viscous_forcing == "implicit" and solver.nu > 0.0
+                     else None)
+        target = projection.constrain(self.body.velocities)
+        interpolated = projection.apply(patches.to_points(start), base=u_star, diffusion=diffusion)
+        residual = target - interpolated                   # C U - C J P (u* + S C^T x0)
+        scale = max(projection.norm(patches.mean(target)), projection.norm(patches.mean(interpolated)))
+        z, its, residual = projection.conjugate_gradients(start, residual, self.rtol * scale, self.max_iterations,
+                                                          diffusion=diffusion)
+        self.last_iterations = its
+        left = projection.norm(patches.mean(residual))
+        if left > self.rtol * scale and not self._warned:
+            log.warning("immersed boundary: the IB projection's constraint residual is %.2e of the points' "
+                        "velocity scale after %d CG iterations (fluid.immersed_boundary.projection_rtol %g); "
+                        "raise projection_max_iterations", left / max(scale, 1e-300), its, self.rtol)
+            self._warned = True
+        x = patches.to_points(z)
+        field = projection.correction(x, diffusion)
+        for d in range(3):
+            u_star[d].setArray(u_star[d].getArray(readonly=True) + field[d])
+        force = a0 * projection.to_force(x)                   # F_L [m/s^2]
+        self.solutions = {k: v for k, v in self.solutions.items() if k == solver.steps - 1}
+        self.solutions[solver.steps] = a0 * x
+        slip = [float(np.max(np.abs(target - interpolated), initial=0.0)),
+                float(np.max(np.abs(residual), initial=0.0))]
+        self.body.last_result = ForcingResult(None, [a0 * f.reshape(solver.discretisation.face_shape(d))
+                                                     for d, f in enumerate(field)], force, slip)
+
+    # -- multi-direct forcing ---------------------------------------------------------------------------
+    def _direct(self, solver, u_star, a0) -> None:
         """Multi-direct forcing of u* with the forcing time step 1/a0. Implicit: each iteration's velocity
         increment is diffused by H = I - (nu/a0) L, so u* solves H u* = rhs + f/a0 with the IB force f
         inside the implicit viscous step. Adding f/a0 after the viscous solve instead (plain direct

@@ -61,6 +61,8 @@ class NavierStokesParticipant(FluidSolver):
         self._kin_trial = None
         self.slip = []              # per committed step: max slip after the forcing [m/s]
         self._added_mass = None     # the impulsive-projection operator, built on first use
+        self.forcing = None         # the stepper's immersed-boundary hook (immersed_forcing.py)
+        self._projection_iterations = []
 
     # -- FluidSolver -------------------------------------------------------------------------------------
     def initialize(self, interface: InterfaceDescription, kinematics: np.ndarray) -> None:
@@ -76,22 +78,27 @@ class NavierStokesParticipant(FluidSolver):
         self._write_fields()      # the initial state
 
     def _add_body(self, interface: InterfaceDescription, kinematics: np.ndarray) -> None:
-        from ..immersed_boundary.case_setup import body_for_case, immersed_boundary_config
+        from ..immersed_boundary.case_setup import body_for_case, finest_spacing, immersed_boundary_config
         from .immersed_forcing import ImmersedForcing
 
         s = self.solver
         grid = s.discretisation
+        ib = immersed_boundary_config(self.config)
         self.body = body_for_case(self.config, interface, grid.immersed_box(), self.case_dir, comm=s.mpi,
                                   layout="owned")
-        s.body_forcing = ImmersedForcing(self.body, immersed_boundary_config(self.config)["viscous_forcing"])
+        self.forcing = ImmersedForcing(self.body, ib["viscous_forcing"], method=ib["forcing"],
+                                       force_spacing=ib["operator_force_spacing"] * finest_spacing(self.config),
+                                       rtol=ib["projection_rtol"], max_iterations=ib["projection_max_iterations"])
+        s.body_forcing = self.forcing
         self._kin_now = np.array(kinematics, dtype=np.float64).reshape(-1, 12)
         self._follow_body(self._kin_now)            # a refined grid refines around it before the first step
         self.body.place_on(grid.immersed_box(), grid.immersed_face_map())
         self.body.move(self._kin_now)
         if s.rank == 0:
-            log.info("navier_stokes: immersed body of %d Lagrangian points on %d beam nodes (%s, N_f = %d, %s)",
-                     self.body.surface.area.size, self.n_nodes, self.body.kernel.name, self.body.forcing_iterations,
-                     self.body.constraint)
+            method = ("IB projection" if self.forcing.method == "projection"
+                      else f"direct forcing, N_f = {self.body.forcing_iterations}")
+            log.info("navier_stokes: immersed body of %d Lagrangian points on %d beam nodes (%s, %s, %s)",
+                     self.body.surface.area.size, self.n_nodes, self.body.kernel.name, method, self.body.constraint)
 
     def _follow_body(self, kinematics) -> bool:
         """Regrid around the body at `kinematics` (n, 12); on a new grid, put the body on its finest faces
@@ -114,10 +121,37 @@ class NavierStokesParticipant(FluidSolver):
                 s.regrid()                     # the vorticity criterion moves the refinement (regions stay)
             elif self._follow_body(self._kin_now):
                 self.body.move(self._kin_now)
+        if self.dt is None and self.body is not None:
+            self._report_stokes_layer(float(dt))
         self.dt = float(dt)
         self._saved = s.get_state()
         self._stepped = False
         self._kin_trial = None
+
+    def _report_stokes_layer(self, dt: float) -> None:
+        """Say at start up to which frequency a no-slip body's Stokes layer delta = sqrt(nu / (pi f)) is
+        resolved: at least 2 finest cells h thick, i.e. f <= f_2h = nu / (4 pi h^2). Measured on the Stokes
+        cylinder (docs/fsi.md): damping -2.5..-4 % at delta = 2 h, -11 % at 1.3 h, -19 % at 0.9 h. Warn when
+        the time step resolves frequencies above f_2h (20 steps per period)."""
+        from ..immersed_boundary.case_setup import finest_spacing
+
+        s = self.solver
+        if s.rank != 0 or self.body.constraint != "no_slip" or s.nu <= 0.0:
+            return
+        h = finest_spacing(self.config)
+        f_2h = s.nu / (4.0 * np.pi * h * h)
+        f_dt = 1.0 / (20.0 * dt)
+        message = (f"navier_stokes: the no-slip body's Stokes layer sqrt(nu/(pi f)) is resolved (at least 2 "
+                   f"finest cells, h = {h:.4g} m) up to f = nu/(4 pi h^2) = {f_2h:.4g} Hz")
+        if f_dt <= f_2h:
+            log.info("%s; the time step resolves up to %.4g Hz (20 steps per period)", message, f_dt)
+            return
+        log.warning("%s, but the time step resolves motions up to %.4g Hz (20 steps per period): above "
+                    "%.4g Hz the viscous layer is thinner than 2 h and the damping comes out low (-11 %% at "
+                    "1.3 h, -19 %% at 0.9 h; docs/fsi.md). For a frequency f, refine near the body to "
+                    "h <= sqrt(nu/(pi f))/2 (fluid.refinement.levels), or use "
+                    "fluid.immersed_boundary.constraint: no_penetration (the high-Stokes-number limit: "
+                    "potential-flow added mass, no viscous damping)", message, f_dt, f_2h)
 
     def solve(self, kinematics: np.ndarray) -> np.ndarray:
         s = self.solver
@@ -153,6 +187,9 @@ class NavierStokesParticipant(FluidSolver):
             self.slip.append(slip)
             rows["fluid/immersed_boundary/slip"] = np.asarray(float(slip))
             rows["fluid/immersed_boundary/operator_builds"] = np.asarray(float(self.body.operator_builds))
+            if self.forcing.method == "projection":
+                self._projection_iterations.append(self.forcing.last_iterations)
+                rows["fluid/immersed_boundary/projection_iterations"] = np.asarray(float(self.forcing.last_iterations))
         if self.fields_interval > 0 and s.steps % self.fields_interval == 0:
             self._write_fields()
         return rows
@@ -174,7 +211,10 @@ class NavierStokesParticipant(FluidSolver):
             slip = np.asarray(self.slip, dtype=float)
             summary["fluid_solver"]["immersed_boundary"] = {
                 "points": int(self.body.surface.area.size), "operator_builds": int(self.body.operator_builds),
-                "slip_max_m_s": float(slip.max()) if slip.size else 0.0}
+                "slip_max_m_s": float(slip.max()) if slip.size else 0.0, "forcing": self.forcing.method}
+            if self._projection_iterations:
+                summary["fluid_solver"]["immersed_boundary"]["projection_iterations_mean"] = float(
+                    np.mean(self._projection_iterations))
         return summary
 
     # -- the added-mass operator (added_mass.py) -----------------------------------------------------------
@@ -224,6 +264,10 @@ class NavierStokesParticipant(FluidSolver):
                        ib_operator_builds=np.array(self.body.operator_builds))
             if self._kin_prev is not None:
                 out["ib_kin_prev"] = self._kin_prev
+            warm = self.forcing.warm_start(self.solver.steps)      # what the next step starts from
+            if warm is not None:
+                out["ib_projection_start"] = warm
+            out["ib_projection_iterations"] = np.asarray(self._projection_iterations, dtype=float)
         return out
 
     def restart(self, arrays: dict[str, np.ndarray]) -> None:
@@ -238,6 +282,9 @@ class NavierStokesParticipant(FluidSolver):
             self.slip = [float(x) for x in arrays["ib_slip"]]
             self.body.move(self._kin_now)          # where the uninterrupted run's body is after its commit
             self.body.operator_builds = int(arrays["ib_operator_builds"])
+            if "ib_projection_start" in arrays:
+                self.forcing.solutions = {self.solver.steps - 1: np.array(arrays["ib_projection_start"])}
+            self._projection_iterations = [int(i) for i in arrays.get("ib_projection_iterations", [])]
 
     # -- fields: the grid fields and the Lagrangian points -----------------------------------------------
     def _write_fields(self) -> None:

@@ -198,8 +198,15 @@ def _check_inlet_profile(fluid) -> None:
 
 
 def _check_immersed_body(fluid, structure) -> None:
-    """An immersed body needs a grid that resolves it at least coarsely."""
+    """An immersed body needs a grid that resolves it at least coarsely; the IB projection needs patches."""
     from coupler.case import CaseInputError
+
+    ib = fluid["immersed_boundary"]
+    if ib.get("forcing", "projection") == "projection" and ib.get("operator_force_spacing", 1.5) <= 0:
+        raise CaseInputError("forcing: projection needs force patches (operator_force_spacing > 0): with one "
+                             "force unknown per point its constraint system is singular; set "
+                             "operator_force_spacing (default 1.5) or forcing: direct",
+                             ("fluid", "immersed_boundary", "operator_force_spacing"))
 
     diameter = (structure.get("section") or {}).get("outer_diameter")
     if diameter is None:

@@ -55,7 +55,7 @@ def test_hook_forces_u_star_with_dt_one_over_a0_and_leaves_dirichlet_faces():
             mask[[0, -1]] = True          # u on the x walls
         masks.append(mask.ravel())
     solver = SimpleNamespace(nu=0.0, discretisation=SimpleNamespace(face_shape=lambda d: shapes[d], dir_mask=masks))
-    hook = ImmersedForcing(body)
+    hook = ImmersedForcing(body, method="direct")
     u_star = [ArrayVec(np.zeros(int(np.prod(s)))) for s in shapes]
     a0 = 1.5 / 0.01                       # SBDF2 at dt = 0.01 s
     hook(solver, u_star, 0.01, a0)
@@ -90,7 +90,7 @@ def test_multi_direct_forcing_stops_the_flow_inside_a_fixed_cylinder():
                                periodic=grid.layout.periodic)
     body = ImmersedBody(beam, surface, grid.immersed_box(), "roma3", forcing_iterations=3, layout="owned")
     body.move(np.zeros((2, 12)))
-    s.body_forcing = ImmersedForcing(body)
+    s.body_forcing = ImmersedForcing(body, viscous_forcing="explicit", method="direct")
     slips = []
     for _ in range(40):
         s.step(0.01)

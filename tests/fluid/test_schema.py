@@ -34,6 +34,7 @@ def test_immersed_boundary_keys_come_from_the_ib_library(tmp_path):
     fluid = load(tmp_path, "  immersed_boundary: {kernel: peskin4, retraction: 0.3}")["fluid"]
     assert fluid["immersed_boundary"]["kernel"] == "peskin4"
     assert fluid["immersed_boundary"]["forcing_iterations"] == 3       # default from the IB fragment
+    assert fluid["immersed_boundary"]["forcing"] == "projection"
     with pytest.raises(CaseError, match="unknown key 'kernal'"):
         load(tmp_path, "  immersed_boundary: {kernal: roma3}")
 
@@ -45,6 +46,7 @@ def test_immersed_boundary_keys_come_from_the_ib_library(tmp_path):
     ("  probes: [{name: a, point: [2, 0, 0]}]", "outside the domain"),
     ("  advection: upwind", "is not one of"),
     ("  linear_solver: {pressure: ''}", "did you mean 'linear_solvers'"),
+    ("  immersed_boundary: {operator_force_spacing: 0}", "forcing: projection needs force patches"),
 ])
 def test_bad_input_names_the_key(tmp_path, extra, message):
     with pytest.raises(CaseError, match=message):

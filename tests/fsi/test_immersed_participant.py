@@ -1,6 +1,7 @@
 """The Navier-Stokes participant with the immersed boundary, in process (no MPI launcher): pure-function
-coupling iterations, conservation of the loads, a free stream, and the oscillating cylinder's added mass
-against the exact Stokes solution at two resolutions."""
+coupling iterations, conservation of the loads, a free stream, and the direct forcing's oscillating-cylinder
+added mass against the exact Stokes solution at two resolutions (the default IB projection's:
+test_ib_projection.py)."""
 from pathlib import Path
 
 import numpy as np
@@ -85,16 +86,21 @@ def test_free_stream_a_body_moving_with_a_uniform_stream_feels_no_force():
         np.testing.assert_allclose(fluid.solver.u[d].getArray(), U[d], rtol=0, atol=1e-13)
 
 
-def test_oscillating_cylinder_added_mass_converges_towards_stokes():
-    # beta = 20, KC = 0.063 in an 8D box with slip walls, 100 steps per period, N_f = 10, 2 periods, fit
-    # over the second. Exact: C_a = 1.5062, -Im G = 0.5663 (+1.6..3.2 % confinement on the potential part).
+#: the settings of the first wave's verification: multi-direct forcing after the viscous step
+DIRECT_FORCING = ["fluid.immersed_boundary.forcing=direct", "fluid.immersed_boundary.forcing_iterations=10",
+                  "fluid.immersed_boundary.retraction=0.3", "fluid.immersed_boundary.viscous_forcing=explicit"]
+
+
+def test_direct_forcing_added_mass_converges_towards_stokes():
+    # `forcing: direct` (the IB projection's verification is test_ib_projection.py). beta = 20, KC = 0.063
+    # in an 8D box with slip walls, 100 steps per period, N_f = 10, 2 periods, fit over the second. Exact: C_a = 1.5062, -Im G = 0.5663 (+1.6..3.2 % confinement on the potential part).
     # Direct-forcing IB is first order in h: measured C_a errors +16.6 % (D/h = 8) and +6.9 % (D/h = 16),
     # order 1.3 (docs/fsi.md): assert the error at least 1.8x smaller on the finer grid (order > 0.85) and
     # below 8.5 %.
     ca_exact, damping_exact = stokes_coefficients(0.02, 0.05, 1.0e-6)
     errors = []
     for cpd in (8, 16):
-        case, structure = cylinder(cpd, 100)
+        case, structure = cylinder(cpd, 100, extra=DIRECT_FORCING)
         fluid = build(type("Context", (), {"case": case.data, "comm": None, "results_dir": None, "case_dir": ROOT})())
         dt = case["time"]["dt"]
         t, F = run_prescribed(fluid, structure, 200, dt)
@@ -105,17 +111,3 @@ def test_oscillating_cylinder_added_mass_converges_towards_stokes():
         # damping: measured -10.7 % (D/h = 8) and +1.1 % (16); the Stokes layer is 1 and 2 cells thick
         assert abs(damping / damping_exact - 1.0) < 0.15
     assert errors[1] < 0.085 and errors[0] / errors[1] > 1.8, errors
-
-
-def test_oscillating_cylinder_with_half_cell_retraction_matches_stokes():
-    # The retraction sweep (docs/fsi.md) puts the no-slip IB's effective surface ~0.5 h outside the points
-    # at both D/h = 8 and 16 (zero-error retraction 0.51 h and 0.48 h), not Breugem's 0.3 h. With 0.5 h,
-    # D/h = 16, beta = 20: measured C_a -0.9 %, damping -1.5 %. Tolerances: C_a within 4 % (confinement
-    # of the 8D box +1.1..2.1 %, plus the O(h) remainder), damping within 5 %.
-    ca_exact, damping_exact = stokes_coefficients(0.02, 0.05, 1.0e-6)
-    case, structure = cylinder(16, 100, extra=["fluid.immersed_boundary.retraction=0.5"])
-    fluid = NavierStokesParticipant(case["fluid"])
-    t, F = run_prescribed(fluid, structure, 200, case["time"]["dt"])
-    ca, damping = fit_force(t, F[:, 0], 2.0e-4, 0.05, 1000.0, 0.02, case["structure"]["geometry"]["points"][1][2])
-    assert abs(ca / ca_exact - 1.0) < 0.04, ca
-    assert abs(damping / damping_exact - 1.0) < 0.05, damping

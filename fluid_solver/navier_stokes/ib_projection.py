@@ -1,0 +1,227 @@
+"""The immersed-boundary projection: Lagrangian forces and pressure that hold the body's constraint and
+incompressibility together (Taira & Colonius 2007; docs/fsi.md "The IB projection").
+
+After the viscous predictor u*, find point unknowns x [m/s] (the velocity change the force gives the fluid
+in one step: the Lagrangian force per unit mass is F_L = a0 x) such that
+
+    u^{n+1} = P (u* + S C^T x),        C J u^{n+1} = C U
+
+with P = I - G (D G)^-1 D the solver's own projection (pressure KSP and boundaries), S and J the spreading
+and interpolation, C the constraint (every component: no_slip; the normal one: no_penetration) and U the
+points' velocities. Direct forcing sets J u* = U and lets the projection take part of it away again; here
+the projection is inside the constraint. The Schur complement A = C J P S C^T is the operator of the
+impulsive flow (added_mass.py uses the same class with u* = 0): symmetric positive semi-definite in the
+dV_L-weighted inner product, singular on 3D bodies with one unknown per point. One unknown per patch of
+points (ForcePatches) makes the Galerkin system R* A R z = R* b well-posed; conjugate gradients solve it,
+one pressure solve per iteration.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+#: pressure-solve tolerance inside the constrained solve, relative to its own tolerance
+PRESSURE_RTOL_FACTOR = 1.0e-2
+
+
+class ForcePatches:
+    """The force unknowns: one per patch of Lagrangian points, constant over the patch (R: patch ->
+    points), with the patch-volume-weighted mean as the adjoint (R*: points -> patches).
+
+    Why: the constraints stay at every point, but forces on points closer than the kernels can separate
+    are nearly redundant unknowns -- patterns oscillating at the point spacing that move almost no fluid.
+    They make the Schur complement nearly singular and its solution ill-posed; unknowns ~1.5 h apart
+    remove them (see ImpulsiveAddedMass.solve).
+
+    Patches are the points in the cubes of a lattice of side `spacing` [m]. The lattice does not share the
+    body's symmetries: measured, the quasi-2D cylinder's x-y cross-coupling is 7e-5 of its added mass
+    (D/h = 16), the two bending directions of a pipe differ by 4 % at D/h = 5 and by 0.2 % at D/h = 10
+    (docs/wet_modes.md). (Patches in each beam element's tube coordinates keep a pipe's
+    symmetry, but fail on bodies that are not tubes: the sphere's C_a came out 15-23 % low.)
+    spacing 0: one unknown per point (R = identity). The membership is fixed when the patches are made
+    (a moving body's points keep their patch), the weights follow the points (`reweight`)."""
+
+    def __init__(self, index: np.ndarray, weights: np.ndarray):
+        self.index = np.asarray(index, dtype=np.int64)
+        self.count = int(self.index.max()) + 1 if self.index.size else 0
+        self.identity = bool(self.count == self.index.size and np.array_equal(self.index, np.arange(self.count)))
+        self.reweight(weights)
+
+    def reweight(self, weights: np.ndarray) -> None:
+        """Point weights dV_L [m^3] (0: a point that takes no part)."""
+        self.point_weights = np.asarray(weights, dtype=float)
+        total = np.bincount(self.index, weights=self.point_weights, minlength=self.count)
+        self.weights = total                                   # patch volumes [m^3] (0: no active point)
+        self._inverse = np.divide(1.0, total, out=np.zeros_like(total), where=total > 0)
+
+    @classmethod
+    def in_cubes(cls, positions: np.ndarray, weights: np.ndarray, spacing: float) -> "ForcePatches":
+        """The points in each cube of side `spacing` [m] of a lattice aligned with the axes form a patch."""
+        if spacing <= 0:
+            return cls(np.arange(len(positions)), weights)
+        keys = np.floor(np.asarray(positions) / spacing).astype(np.int64)
+        _, index = np.unique(keys, axis=0, return_inverse=True)
+        return cls(index.ravel(), weights)
+
+    def to_points(self, x: np.ndarray) -> np.ndarray:
+        return x if self.identity else x[self.index]
+
+    def mean(self, y: np.ndarray) -> np.ndarray:
+        """R*: the dV_L-weighted mean over each patch of point values y (nL,) or (nL, 3)."""
+        if self.identity:
+            return y
+        wy = (self.point_weights[:, None] * y.reshape(len(self.index), -1))
+        sums = np.stack([np.bincount(self.index, weights=wy[:, k], minlength=self.count)
+                         for k in range(wy.shape[1])], axis=1)
+        return (sums * self._inverse[:, None]).reshape((self.count,) + y.shape[1:])
+
+
+class ConstrainedProjection:
+    """solver: NavierStokesSolver; body: its ImmersedBody (moved to the kinematics of the solve before
+    `refresh`); force_spacing: patch side [m] (0: one unknown per point); rtol: the solve's tolerance, which
+    sets the inner pressure solves' (PRESSURE_RTOL_FACTOR rtol). The work vectors are the layout of the
+    solver's grid at construction: make a new one after a regrid."""
+
+    def __init__(self, solver, body, force_spacing: float, rtol: float):
+        self.solver, self.body = solver, body
+        self.grid = solver.discretisation
+        self.rtol = float(rtol)
+        self.patches = ForcePatches.in_cubes(body.positions, self._point_weights(), float(force_spacing))
+        self._vec = [v.duplicate() for v in solver.u]
+        self._tmp = [v.duplicate() for v in solver.u]
+        self._rhs = solver.p.duplicate()
+        self._phi = solver.p.duplicate()
+        self._frozen = [np.asarray(self.grid.dir_mask[d], dtype=bool).ravel() for d in range(3)]
+        self.solves = 0
+        self.pressure_iterations = 0
+        self.refresh()
+
+    def _point_weights(self) -> np.ndarray:
+        return self.body.operators.lagrangian_volume * self.body.inside       # outside the domain: no force
+
+    def refresh(self) -> None:
+        """Take the body's current points: weights, normals (no_penetration) and the unknowns' mask."""
+        body = self.body
+        self.weights = self._point_weights()
+        self.patches.reweight(self.weights)
+        self.normals = body.normals if body.constraint == "no_penetration" else None
+        active = (self.weights > 0).astype(float)
+        self.mask = active if self.normals is not None else active[:, None]     # the unknowns' shape
+        self._point_mask = active[:, None]
+
+    # -- C, C^T and the operator ----------------------------------------------------------------------------
+    def to_force(self, x: np.ndarray) -> np.ndarray:
+        """C^T: unknowns (nL,) normal or (nL, 3) -> point vectors (nL, 3), zero at points that take no part."""
+        force = x[:, None] * self.normals if self.normals is not None else x
+        return force * self._point_mask
+
+    def constrain(self, velocity: np.ndarray) -> np.ndarray:
+        """C: point velocities (nL, 3) -> the constrained components, masked."""
+        out = np.sum(velocity * self.normals, axis=1) if self.normals is not None else velocity
+        return out * self.mask
+
+    def spread(self, x: np.ndarray) -> list:
+        """S C^T x: the three face arrays (flat, owned faces) of point unknowns x; Dirichlet faces 0."""
+        spread = self.body.operators.spread(self.to_force(x))
+        out = []
+        for d in range(3):
+            values = np.ravel(spread[d]).copy()
+            values[self._frozen[d]] = 0.0                # Dirichlet faces keep their value
+            out.append(values)
+        return out
+
+    def interpolate(self, vecs) -> np.ndarray:
+        """C J of three PETSc Vecs of face velocities (all ranks get the sum over the fluid ranks)."""
+        faces = [vecs[d].getArray(readonly=True) for d in range(3)]
+        velocity = self.body.operators.interpolate(faces)
+        comm = self.body.comm
+        if comm is not None and comm.Get_size() > 1:
+            from mpi4py import MPI
+
+            comm.Allreduce(MPI.IN_PLACE, velocity, op=MPI.SUM)
+        return self.constrain(velocity)
+
+    def project(self, vecs) -> None:
+        """vecs <- P vecs: one pressure solve at PRESSURE_RTOL_FACTOR rtol (the time step's 1e-10 is for
+        the divergence over thousands of steps; measured on the cylinder's added mass: C_a changes by 1e-8)."""
+        grid = self.grid
+        self._rhs.set(0.0)
+        for d in range(3):
+            grid.D_proj[d].multAdd(vecs[d], self._rhs, self._rhs)
+        self._rhs.scale(-1.0)
+        self._phi.set(0.0)
+        ksp = grid.pressure_ksp.ksp
+        saved = ksp.getTolerances()
+        ksp.setTolerances(rtol=PRESSURE_RTOL_FACTOR * self.rtol)
+        try:
+            grid.pressure_ksp.solve(self._rhs, self._phi)
+        finally:
+            ksp.setTolerances(*saved)
+        self.solves += 1
+        self.pressure_iterations += grid.pressure_ksp.iterations
+        for d in range(3):
+            grid.G[d].mult(self._phi, self._tmp[d])
+            vecs[d].axpy(-1.0, self._tmp[d])
+
+    def correction(self, x: np.ndarray, diffusion=None) -> list:
+        """The velocity change of point unknowns x on the owned faces (three flat arrays): S C^T x, or
+        H^-1 S C^T x with diffusion = the stepper's three Helmholtz KrylovSolvers (the force inside the
+        implicit viscous step)."""
+        spread = self.spread(x)
+        if diffusion is None:
+            return spread
+        out = []
+        for d in range(3):
+            self._tmp[d].setArray(spread[d])
+            self._vec[d].set(0.0)
+            diffusion[d].solve(self._tmp[d], self._vec[d], warm_start=False)
+            out.append(self._vec[d].getArray(readonly=True).copy())
+        return out
+
+    def apply(self, x: np.ndarray, base=None, diffusion=None) -> np.ndarray:
+        """C J P (base + S C^T x) for point unknowns x (base: three Vecs, default 0); with `diffusion`
+        (see `correction`) C J P (base + H^-1 S C^T x)."""
+        change = self.correction(x, diffusion)
+        for d in range(3):
+            if base is None:
+                self._vec[d].setArray(change[d])
+            else:
+                self._vec[d].setArray(base[d].getArray(readonly=True) + change[d])
+        self.project(self._vec)
+        return self.interpolate(self._vec)
+
+    # -- the Galerkin system on the patches -------------------------------------------------------------
+    def patch_weights(self) -> np.ndarray:
+        return self.patches.weights if self.normals is not None else self.patches.weights[:, None]
+
+    def norm(self, patch_values: np.ndarray) -> float:
+        """The dV_L-weighted RMS of patch values [their unit]."""
+        w = self.patch_weights()
+        total = float(np.sum(w)) * (1 if self.normals is not None else 3)
+        return float(np.sqrt(np.sum(w * patch_values * patch_values) / max(total, 1e-300)))
+
+    def conjugate_gradients(self, z: np.ndarray, residual: np.ndarray, tolerance: float,
+                            max_iterations: int, diffusion=None):
+        """CG on R* A R z = R* b from the patch unknowns z, given the point residual b - A R z; stops when the
+        patch residual's weighted RMS is <= tolerance [m/s]. Returns (z, iterations, point residual), the
+        point residual updated alongside (no extra pressure solve). diffusion: see `correction` (then the
+        operator is C J P H^-1 S C^T, symmetric where P and H commute, i.e. away from the boundaries)."""
+        patches, w = self.patches, self.patch_weights()
+        z, residual = z.copy(), residual.copy()
+        r = patches.mean(residual)
+        p, rr = r.copy(), float(np.sum(w * r * r))
+        its = 0
+        while self.norm(r) > tolerance and its < max_iterations:
+            q_points = self.apply(patches.to_points(p), diffusion=diffusion)
+            q = patches.mean(q_points)
+            alpha = rr / float(np.sum(w * p * q))
+            z += alpha * p
+            r -= alpha * q
+            residual -= alpha * q_points
+            rr, previous = float(np.sum(w * r * r)), rr
+            p = r + (rr / previous) * p
+            its += 1
+        return z, its, residual
+
+    def destroy(self) -> None:
+        for v in self._vec + self._tmp + [self._rhs, self._phi]:
+            v.destroy()

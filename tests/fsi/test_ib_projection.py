@@ -1,0 +1,94 @@
+"""The IB projection (fluid_solver/navier_stokes/ib_projection.py; `forcing: projection`, the default): the
+velocity after the step meets the body's constraint and is divergence free at any diffusion number, and
+the oscillating cylinder's forces with no immersed-boundary key set match the exact Stokes solution
+(docs/fsi.md "The IB projection")."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from fsi_cases import cylinder_participant, run_prescribed
+from stokes_reference import fit_force, stokes_coefficients
+
+D, F, A, RHO = 0.02, 0.05, 2.0e-4, 1000.0          # the verification case's cylinder and motion
+SPEED = A * 2.0 * np.pi * F                          # body speed amplitude [m/s]
+
+
+def defaults_cylinder(cells_per_diameter, steps_per_period, beta, extra=()):
+    """The oscillating cylinder (8 D box, slip walls) at Stokes number beta with the immersed boundary's
+    defaults: the case file's own IB keys replaced by the surface alone."""
+    nu = D * D * F / beta
+    return cylinder_participant(cells_per_diameter, ["fluid.immersed_boundary={surface: generated}",
+                                                     f"fluid.viscosity={nu * RHO}"] + list(extra), steps_per_period)
+
+
+def slip_after_steps(steps_per_period, beta, steps, extra=()):
+    """Per step: (RMS, max) over the points of |U - J u^{n+1}| / SPEED, and max |D u| h / SPEED."""
+    case, structure, fluid = defaults_cylinder(16, steps_per_period, beta, extra)
+    fluid.initialize(structure.interface(), structure.initial_kinematics())
+    dt = case["time"]["dt"]
+    h = D / 16
+    out = []
+    for step in range(steps):
+        fluid.begin_step(step * dt, dt)
+        structure.begin_step(step * dt, dt)
+        fluid.solve(structure.solve(None))
+        fluid.commit()
+        structure.commit()
+        body = fluid.body
+        faces = [fluid.solver.u[d].getArray(readonly=True) for d in range(3)]
+        slip = np.linalg.norm(body.velocities - body.operators.interpolate(faces), axis=1) / SPEED
+        out.append((float(np.sqrt(np.mean(slip**2))), float(slip.max()),
+                    fluid.solver.max_divergence() * h / SPEED))
+    return np.asarray(out), case["time"]["dt"] * (D * D * F / beta) / h**2
+
+
+def test_the_velocity_after_the_step_meets_the_body_at_unit_diffusion_number():
+    # D/h = 16, beta = 10, 25 steps per period: nu dt / h^2 = 1.02. The constraint holds patch by patch
+    # (1.5 h cubes, projection_rtol 1e-3), so single points keep a small slip.
+    # Measured: RMS slip 1.45 % on the first step (the body starts at full speed from rest, SBDF1), then
+    # 0.33-0.52 %; the largest single point 4.9 % on the first step, 0.6-1.9 % after.
+    slip, diffusion_number = slip_after_steps(25, 10.0, 8)
+    assert diffusion_number == pytest.approx(1.024, rel=1e-3)
+    assert slip[1:, 0].max() <= 0.01, slip               # RMS slip <= 1 % of the body speed
+    assert slip[0, 0] <= 0.02 and slip[:, 1].max() <= 0.06, slip
+    assert slip[:, 2].max() <= 1e-8, slip                 # and divergence free (pressure KSP tolerance)
+    # multi-direct forcing (N_f = 10, the old verification setting) at the same step: the projection
+    # after it takes part of the forcing away
+    direct, _ = slip_after_steps(25, 10.0, 8, ["fluid.immersed_boundary.forcing=direct",
+                                               "fluid.immersed_boundary.forcing_iterations=10"])
+    assert direct[:, 0].max() > 5 * slip[:, 0].max(), (direct, slip)
+
+
+@pytest.mark.parametrize("beta, steps_per_period", [(20.0, 25), (10.0, 25)])
+def test_default_settings_give_the_stokes_added_mass_and_damping(beta, steps_per_period):
+    # D/h = 16, 2 periods, fit over the second; nu dt/h^2 = 0.51 and 1.02, Stokes layer 2.0 h and 2.9 h.
+    # Measured: C_a +0.10 % / -0.54 %, damping -2.5 % / +0.4 % (at nu dt/h^2 = 0.13: -1.4 %, -4.1 %; the
+    # table in docs/fsi.md). The issue's bounds against the exact solution: C_a within 2 %, damping within
+    # 5 % (the 8 D box's confinement, +1.1..2.1 % on C_a, is not corrected for)
+    ca_exact, damping_exact = stokes_coefficients(D, F, D * D * F / beta)
+    case, structure, fluid = defaults_cylinder(16, steps_per_period, beta)
+    t, force = run_prescribed(fluid, structure, 2 * steps_per_period, case["time"]["dt"])
+    L = case["structure"]["geometry"]["points"][1][2]
+    ca, damping = fit_force(t, force[:, 0], A, F, RHO, D, L)
+    assert abs(ca / ca_exact - 1.0) < 0.02, (ca, ca_exact)
+    assert abs(damping / damping_exact - 1.0) < 0.05, (damping, damping_exact)
+    assert np.abs(force[:, 1:]).max() < 1e-6 * np.abs(force[:, 0]).max()        # symmetric: no lift
+
+
+@pytest.mark.parametrize("beta, cells, warns", [(100.0, 8, True), (10.0, 16, False)])
+def test_an_unresolved_stokes_layer_is_reported_at_start(beta, cells, warns, caplog):
+    # f_2h = nu / (4 pi h^2): the frequency up to which the Stokes layer is 2 cells thick. beta = 100 at
+    # D/h = 8 (delta = 0.45 h at the motion's frequency) warns; beta = 10 at D/h = 16 (2.85 h) does not.
+    case, structure, fluid = defaults_cylinder(cells, 25, beta)
+    fluid.initialize(structure.interface(), structure.initial_kinematics())
+    with caplog.at_level("INFO", logger="fluid_solver.navier_stokes.participant"):
+        fluid.begin_step(0.0, case["time"]["dt"])
+    records = [r for r in caplog.records if "Stokes layer" in r.getMessage()]
+    assert len(records) == 1
+    h = D / cells
+    f_2h = (D * D * F / beta) / (4 * np.pi * h * h)
+    assert f"{f_2h:.4g} Hz" in records[0].getMessage()
+    assert (records[0].levelname == "WARNING") == warns
+    if warns:
+        assert "fluid.refinement.levels" in records[0].getMessage()
