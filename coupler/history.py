@@ -66,7 +66,11 @@ LAYOUT = [
     ("fluid/pressure_iterations", "1", "i8", "Krylov iterations of the pressure solve"),
     ("fluid/probes/*/velocity", "m/s", "f8", "fluid velocity (x, y, z) at the probe"),
     ("fluid/probes/*/pressure", "Pa", "f8", "fluid pressure at the probe"),
-    ("fluid/immersed_boundary/slip", "m/s", "f8", "max |U_body - J u| before the last forcing"),
+    ("fluid/immersed_boundary/slip", "m/s", "f8", "max |U_body - J u| over the points after the step "
+     "(forcing projection; direct: after the last forcing iteration, before the projection)"),
+    ("fluid/immersed_boundary/projection_iterations", "1", "i8", "Krylov iterations of the IB projection"),
+    ("fluid/immersed_boundary/constraint_residual", "1", "f8", "IB projection: the constraint's residual "
+     "after the step, relative to the points' velocity scale (patch means, weighted RMS)"),
     ("fluid/immersed_boundary/operator_builds", "1", "i8", "immersed-boundary operator builds so far"),
 ]
 UNKNOWN = ("unknown", "f8", "")

@@ -83,7 +83,8 @@ class ImpulsiveAddedMass:
     def solve(self, targets: np.ndarray) -> np.ndarray:
         """The point unknowns (m, nL[, 3]) for every right-hand side. With force patches (the default): the
         Galerkin system R* A R f = R* b (each patch's dV_L-weighted mean constraint holds), symmetric
-        positive semi-definite and consistent, by conjugate gradients, one pressure solve per iteration.
+        positive semi-definite and consistent, by conjugate gradients (GMRES on a refined grid, whose projection
+        is not symmetric: ConstrainedProjection.solve), one pressure solve per iteration.
         With one unknown per point (operator_force_spacing 0): the minimum-norm least-squares solution of
         A x = b by CGLS, two pressure solves per iteration.
 
@@ -118,11 +119,11 @@ class ImpulsiveAddedMass:
         for j, target in enumerate(targets):
             tolerance = self.rtol * projection.norm(patches.mean(target))
             start = np.zeros((patches.count,) + target.shape[1:])
-            z, its, residual = projection.conjugate_gradients(start, target, tolerance, self.max_iterations)
+            z, its, residual = projection.solve(start, target, tolerance, self.max_iterations)   # CG | GMRES
             self.iterations.append(its)
             left = projection.norm(patches.mean(residual))
             if left > tolerance:
-                raise self._not_converged(left / max(tolerance / self.rtol, 1e-300), its, "CG")
+                raise self._not_converged(left / max(tolerance / self.rtol, 1e-300), its, "Krylov")
             out[j] = patches.to_points(z)
         return out
 

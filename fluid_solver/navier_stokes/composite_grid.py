@@ -94,6 +94,9 @@ class CompositeGrid:
     """config: the fluid section with defaults; bounds: Boundaries; points: (N, 3) Lagrangian points [m]
     to refine around (None: only the static `refinement.regions` and the vorticity); `regrid` moves the
     refinement later."""
+    #: the projection is not symmetric (divergence and gradient are not adjoint across coarse-fine
+    #: interfaces): the IB projection uses GMRES (ib_projection.py)
+    symmetric_projection = False
 
     velocity_defaults = VELOCITY_DEFAULTS      # the composite Helmholtz operators are nonsymmetric
 

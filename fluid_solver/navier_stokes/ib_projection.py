@@ -12,8 +12,8 @@ points' velocities. Direct forcing sets J u* = U and lets the projection take pa
 the projection is inside the constraint. The Schur complement A = C J P S C^T is the operator of the
 impulsive flow (added_mass.py uses the same class with u* = 0): symmetric positive semi-definite in the
 dV_L-weighted inner product, singular on 3D bodies with one unknown per point. One unknown per patch of
-points (ForcePatches) makes the Galerkin system R* A R z = R* b well-posed; conjugate gradients solve it,
-one pressure solve per iteration.
+points (ForcePatches) makes the Galerkin system R* A R z = R* b well-posed; conjugate gradients solve it
+(restarted GMRES on a refined grid, where P is not symmetric), one pressure solve per iteration.
 """
 from __future__ import annotations
 
@@ -93,6 +93,8 @@ class ConstrainedProjection:
         self._frozen = [np.asarray(self.grid.dir_mask[d], dtype=bool).ravel() for d in range(3)]
         self.solves = 0
         self.pressure_iterations = 0
+        # CG where the Schur complement is symmetric (uniform grid), GMRES where it is not (composite grid)
+        self.solve = self.conjugate_gradients if getattr(self.grid, "symmetric_projection", True) else self.gmres
         self.refresh()
 
     def _point_weights(self) -> np.ndarray:
@@ -221,6 +223,58 @@ class ConstrainedProjection:
             p = r + (rr / previous) * p
             its += 1
         return z, its, residual
+
+    def gmres(self, z: np.ndarray, residual: np.ndarray, tolerance: float, max_iterations: int,
+              diffusion=None, restart: int = 40):
+        """Restarted GMRES on R* A R z = R* b, same arguments and returns as `conjugate_gradients`. For the
+        composite (refined) grid, whose projection is not symmetric (its divergence and gradient are not
+        adjoint across the coarse-fine interfaces): CG took 13-185 iterations per step there on the Stokes
+        cylinder (docs/fsi.md)."""
+        patches, w = self.patches, self.patch_weights()
+
+        def dot(a, b):
+            return float(np.sum(w * a * b))
+
+        z, residual = z.copy(), residual.copy()
+        its = 0
+        while True:
+            r = patches.mean(residual)
+            beta = np.sqrt(dot(r, r))
+            if self.norm(r) <= tolerance or its >= max_iterations or beta == 0.0:
+                return z, its, residual
+            basis, images = [r / beta], []                 # Arnoldi vectors (patches), A R v (points)
+            hessenberg = np.zeros((restart + 1, restart))
+            givens = []
+            g = np.zeros(restart + 1)
+            g[0] = beta
+            k = 0
+            while k < restart and its < max_iterations:
+                q_points = self.apply(patches.to_points(basis[k]), diffusion=diffusion)
+                images.append(q_points)
+                q = patches.mean(q_points)
+                for i in range(k + 1):                     # modified Gram-Schmidt
+                    hessenberg[i, k] = dot(q, basis[i])
+                    q = q - hessenberg[i, k] * basis[i]
+                hessenberg[k + 1, k] = np.sqrt(dot(q, q))
+                for i, (c, s_) in enumerate(givens):       # apply the earlier rotations to the new column
+                    hessenberg[i, k], hessenberg[i + 1, k] = (c * hessenberg[i, k] + s_ * hessenberg[i + 1, k],
+                                                              -s_ * hessenberg[i, k] + c * hessenberg[i + 1, k])
+                a, b = hessenberg[k, k], hessenberg[k + 1, k]
+                rho = np.hypot(a, b)
+                c, s_ = (a / rho, b / rho) if rho > 0 else (1.0, 0.0)
+                givens.append((c, s_))
+                hessenberg[k, k], hessenberg[k + 1, k] = rho, 0.0
+                g[k], g[k + 1] = c * g[k], -s_ * g[k]
+                its += 1
+                k += 1
+                total = float(np.sum(w)) * (1 if self.normals is not None else 3)
+                if abs(g[k]) / np.sqrt(max(total, 1e-300)) <= tolerance or b == 0.0:
+                    break
+                basis.append(q / b)
+            y = np.linalg.solve(np.triu(hessenberg[:k, :k]), g[:k]) if k else np.zeros(0)
+            for j in range(k):
+                z += y[j] * basis[j]
+                residual -= y[j] * images[j]
 
     def destroy(self) -> None:
         for v in self._vec + self._tmp + [self._rhs, self._phi]:

@@ -190,6 +190,7 @@ class NavierStokesParticipant(FluidSolver):
             if self.forcing.method == "projection":
                 self._projection_iterations.append(self.forcing.last_iterations)
                 rows["fluid/immersed_boundary/projection_iterations"] = np.asarray(float(self.forcing.last_iterations))
+                rows["fluid/immersed_boundary/constraint_residual"] = np.asarray(float(self.forcing.last_residual))
         if self.fields_interval > 0 and s.steps % self.fields_interval == 0:
             self._write_fields()
         return rows

@@ -29,6 +29,9 @@ MAX_DENSE_COARSE_CELLS = 2048   # largest coarsest multigrid level solved densel
 
 class UniformMAC:
     """config: the fluid section with defaults; bounds: Boundaries; inlet: InletProfile or None."""
+    #: the projection P = I - G (D G)^-1 D is symmetric (D = -G^T, uniform volumes): the IB projection
+    #: uses CG (ib_projection.py)
+    symmetric_projection = True
 
     velocity_defaults = None            # PETSc options of the (symmetric) Helmholtz solves: the defaults
     points = None                       # nothing to refine around: the grid never changes
