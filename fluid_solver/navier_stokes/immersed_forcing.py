@@ -111,7 +111,8 @@ class ImmersedForcing:
         if fixed is None:
             z, its, residual = projection.solve(start, residual, self.rtol * scale, self.max_iterations,
                                                 diffusion=diffusion)
-            self.step_iterations = {solver.steps: its}
+            if scale > 0.0:      # a solve with nothing to do (body and fluid at rest) fixes nothing
+                self.step_iterations = {solver.steps: its}
         else:
             z, its, residual = projection.solve(start, residual, 0.0, fixed, diffusion=diffusion)
         self.last_iterations = its

@@ -189,6 +189,10 @@ class NavierStokesParticipant(FluidSolver):
             rows["fluid/immersed_boundary/operator_builds"] = np.asarray(float(self.body.operator_builds))
             if self.forcing.method == "projection":
                 self._projection_iterations.append(self.forcing.last_iterations)
+                if self.forcing.last_residual > 10.0 * self.forcing.rtol and s.rank == 0:
+                    # the step's Krylov count was fixed by its first solve, whose input was far from this one
+                    log.warning("step %d: the IB projection's constraint residual is %.2e (projection_rtol %g)",
+                                s.steps, self.forcing.last_residual, self.forcing.rtol)
                 rows["fluid/immersed_boundary/projection_iterations"] = np.asarray(float(self.forcing.last_iterations))
                 rows["fluid/immersed_boundary/constraint_residual"] = np.asarray(float(self.forcing.last_residual))
         if self.fields_interval > 0 and s.steps % self.fields_interval == 0:

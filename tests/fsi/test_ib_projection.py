@@ -4,6 +4,8 @@ the oscillating cylinder's forces with no immersed-boundary key set match the ex
 (docs/fsi.md "The IB projection")."""
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -92,3 +94,36 @@ def test_an_unresolved_stokes_layer_is_reported_at_start(beta, cells, warns, cap
     assert (records[0].levelname == "WARNING") == warns
     if warns:
         assert "fluid.refinement.levels" in records[0].getMessage()
+
+
+def test_the_step_responds_to_the_interface_velocity_with_the_added_mass_operator():
+    # The coupling sees the fluid through d(loads)/d(interface velocity). With the IB projection one step's
+    # response along the cantilever's first vacuum mode is the impulsive added-mass operator's, -a0 M_a
+    # (measured ratio 1.037 on the first step, SBDF1, and 1.025 after: the step's force also goes through
+    # the implicit viscous operator). Multi-direct forcing gave -0.42: the wrong sign (docs/fsi.md).
+    from coupler.case import load_case
+    from coupler.registry import solver_factory
+    from coupler.solver_api import SolverContext
+
+    case = load_case(Path(__file__).resolve().parents[2] / "cases" / "verification" / "cantilever_still_water.yaml",
+                     ["fluid.immersed_boundary.constraint=no_penetration", "fluid.base_cells=[32, 32, 24]"])
+    context = SolverContext(case.data, case.dir, None)
+    structure = solver_factory("structure", "timoshenko")(context)
+    fluid = solver_factory("fluid", "navier_stokes")(context)
+    rest = structure.initial_kinematics()
+    fluid.initialize(structure.interface(), rest)
+    mode = structure.wet_modes_start(1)["basis"][0]                  # (n, 6) vacuum mode 1
+    operator = -fluid.added_mass_loads(mode[None])[0]                # M_a mode
+    dt = case["time"]["dt"]
+    ratios = []
+    for step in range(2):
+        fluid.begin_step(step * dt, dt)
+        a0 = fluid.acceleration_per_velocity()
+        at_rest = fluid.solve(rest)
+        moved = rest.copy()
+        moved[:, 6:12] += 1e-4 * mode                                  # velocity and angular velocity
+        response = (fluid.solve(moved) - at_rest) / 1e-4
+        ratios.append(float(np.sum(mode * response) / np.sum(mode * -a0 * operator)))
+        fluid.solve(rest)
+        fluid.commit()
+    assert ratios[0] == pytest.approx(1.0, abs=0.06) and ratios[1] == pytest.approx(1.0, abs=0.06), ratios
