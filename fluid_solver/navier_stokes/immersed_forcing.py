@@ -29,6 +29,8 @@ log = logging.getLogger(__name__)
 
 VISCOUS_FORCING = ("explicit", "implicit")
 FORCING_METHODS = ("projection", "direct")
+#: nu / (a0 h^2) below which the IB projection leaves the viscous operator out of the force's field
+DIFFUSION_NUMBER_NEGLIGIBLE = 1.0e-4
 
 
 class ImmersedForcing:
@@ -101,8 +103,12 @@ class ImmersedForcing:
             start = patches.mean(previous / a0)              # stored as F_L [m/s^2]: the step's a0 may differ
         else:
             start = np.zeros((patches.count,) + shape[1:])
-        diffusion = (solver.helmholtz_solvers(a0) if self.viscous_forcing == "implicit" and solver.nu > 0.0
-                     else None)
+        h = float(np.min(self.body.box.dx))
+        # below nu dt/h^2 ~ 1e-4 one step's diffusion changes the force's field by less than the projection's
+        # tolerance: H^-1 = I to that accuracy, and its three solves per iteration are skipped (the seed
+        # spool in water: 1.4e-5)
+        diffusion = (solver.helmholtz_solvers(a0) if self.viscous_forcing == "implicit"
+                     and solver.nu / (a0 * h * h) > DIFFUSION_NUMBER_NEGLIGIBLE else None)
         target = projection.constrain(self.body.velocities)
         interpolated = projection.apply(patches.to_points(start), base=u_star, diffusion=diffusion)
         residual = target - interpolated                   # C U - C J P (u* + S C^T x0)
