@@ -11,7 +11,9 @@
 # levels: 2 (D/h = 4.96): 247 256 cells vs 7 577 600 (3.3 %), ~8.5 s per step (on a loaded machine).
 # beta = D^2 f / nu ~ 1e4-1e5 here: the Stokes layer cannot be resolved, so the IB forces the normal velocity
 # only (no_penetration, with Breugem's retraction), which reproduces the potential-flow added mass
-# (docs/immersed_boundary.md) but not the viscous damping.
+# (docs/immersed_boundary.md) but not the viscous damping. The figures above are of the first wave's direct
+# forcing and Aitken; since then the step holds the constraint (the IB projection, docs/fsi.md), which costs
+# more per coupling iteration and takes IQN-ILS with the added-mass Jacobian.
 case: spool_pluck_navier_stokes
 time: {dt: 0.01, end: 20.0}
 coupling:
@@ -19,7 +21,9 @@ coupling:
   predictor: linear
   max_iterations: 50
   on_max_iterations: abort
-  acceleration: {method: aitken, initial_relaxation: 0.5}
+  # the fluid's added-mass operator as IQN-ILS's initial Jacobian (docs/design.md §6.4); Aitken took 7.7
+  # iterations per step with direct forcing, 13-18 with the IB projection on the still-water cantilever
+  acceleration: {method: iqn-ils, initial_jacobian: added_mass}
   convergence:
     - {data: force, relative: 1.0e-4}
     - {data: displacement, relative: 1.0e-5, absolute: 1.0e-12}
@@ -33,8 +37,7 @@ fluid:
   base_cells: [148, 50, 16]      # h0 = phi = 0.273 m; finest level phi / 8 = 0.0341 m (D/h = 9.9)
   boundaries: {x_min: outflow, x_max: outflow, y_min: wall, y_max: outflow, z_min: outflow, z_max: outflow}
   refinement: {levels: 3, buffer_cells: 2, regrid_interval: 10, efficiency: 0.5, min_box_size: 4}
-  immersed_boundary: {surface: generated, forcing_iterations: 3, kernel: roma3, retraction: 0.3,
-                      constraint: no_penetration}
+  immersed_boundary: {surface: generated, kernel: roma3, constraint: no_penetration}   # IB projection, 0.3 h retraction
   probes: [{name: above_probe, point: [16.0, 6.5, 0.0]}]
 structure:
   solver: timoshenko

@@ -25,9 +25,12 @@ IMMERSED_BOUNDARY_PROPERTIES = {
                                "velocity after the step meets the constraint (projection_rtol); direct: "
                                "multi-direct forcing before the projection (forcing_iterations), whose slip "
                                "after the step grows with nu dt/h^2 (docs/fsi.md)"},
-    "projection_rtol": {"type": "number", "exclusiveMinimum": 0.0, "maximum": 0.1, "default": 1.0e-3,
+    "projection_rtol": {"type": ["number", "null"], "exclusiveMinimum": 0.0, "maximum": 0.1, "default": None,
                         "description": "forcing projection: the constraint's residual after the step, relative "
-                                       "to the points' velocity scale (patch means, weighted RMS)"},
+                                       "to the points' velocity scale (patch means, weighted RMS); default "
+                                       "(null) 1e-3, and in an implicit coupling 1e-2 x its tightest relative "
+                                       "force/moment limit (the fluid's response must be smooth at the "
+                                       "coupling's tolerance, docs/fsi.md)"},
     "projection_max_iterations": {"type": "integer", "minimum": 1, "default": 200,
                                   "description": "forcing projection: CG iterations per step (one pressure "
                                                  "solve each)"},

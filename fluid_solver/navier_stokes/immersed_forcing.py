@@ -61,11 +61,6 @@ class ImmersedForcing:
         # before it (the one its coupling iterations all restart from), so a coupling iteration stays a
         # pure function of the saved state and its input
         self.solutions: dict[int, np.ndarray] = {}
-        # Krylov iterations per step index, fixed by the step's first solve: its coupling iterations then run
-        # the same number from the same start, so the fluid's response is a smooth function of the interface
-        # input. (Stopping each solve at the tolerance makes it jump by ~projection_rtol whenever the count
-        # changes; measured on the still-water cantilever, force relative 1e-4: Aitken stalled at 2e-4..0.6.)
-        self.step_iterations: dict[int, int] = {}
         self.last_iterations = 0
         self.last_residual = 0.0
         self._warned = False
@@ -113,18 +108,12 @@ class ImmersedForcing:
         interpolated = projection.apply(patches.to_points(start), base=u_star, diffusion=diffusion)
         residual = target - interpolated                   # C U - C J P (u* + S C^T x0)
         scale = max(projection.norm(patches.mean(target)), projection.norm(patches.mean(interpolated)))
-        fixed = self.step_iterations.get(solver.steps)
-        if fixed is None:
-            z, its, residual = projection.solve(start, residual, self.rtol * scale, self.max_iterations,
-                                                diffusion=diffusion)
-            if scale > 0.0:      # a solve with nothing to do (body and fluid at rest) fixes nothing
-                self.step_iterations = {solver.steps: its}
-        else:
-            z, its, residual = projection.solve(start, residual, 0.0, fixed, diffusion=diffusion)
+        z, its, residual = projection.solve(start, residual, self.rtol * scale, self.max_iterations,
+                                            diffusion=diffusion)
         self.last_iterations = its
         left = projection.norm(patches.mean(residual))
         self.last_residual = left / max(scale, 1e-300)      # relative; the committed one goes to history.h5
-        if fixed is None and left > self.rtol * scale and not self._warned:
+        if left > self.rtol * scale and not self._warned:
             log.warning("immersed boundary: the IB projection's constraint residual is %.2e of the points' "
                         "velocity scale after %d Krylov iterations (fluid.immersed_boundary.projection_rtol %g); "
                         "raise projection_max_iterations", left / max(scale, 1e-300), its, self.rtol)

@@ -34,14 +34,22 @@ from coupler.solver_api import (KINEMATICS_FIELDS, LOADS_WIDTH, AddedMassUnsuppo
                                 InterfaceDescription, SolverContext)
 
 log = logging.getLogger(__name__)
+#: the IB projection's tolerance outside an implicit coupling. In one, 1e-2 x the coupling's load limit: the
+#: fluid's response jumps by ~the tolerance where the Krylov count changes, and with 1e-3 against a force
+#: limit of 1e-4 Aitken stalled on the still-water cantilever (docs/fsi.md)
+PROJECTION_RTOL = 1.0e-3
 
 
 class NavierStokesParticipant(FluidSolver):
-    def __init__(self, config: dict, comm=None, results_dir=None, fields_interval: int = 0, case_dir="."):
+    def __init__(self, config: dict, comm=None, results_dir=None, fields_interval: int = 0, case_dir=".",
+                 coupling_rtol: float | None = None):
+        """coupling_rtol: the tightest relative load limit of an implicit coupling (None: not coupled
+        implicitly), which sets the IB projection's default tolerance (projection_rtol)."""
         from .solver import NavierStokesSolver
 
         self.config = config
         self.case_dir = case_dir
+        self.coupling_rtol = coupling_rtol
         self.results_dir = results_dir
         self.solver = NavierStokesSolver(config, comm=comm)
         self.fields_interval = int(fields_interval)
@@ -84,11 +92,14 @@ class NavierStokesParticipant(FluidSolver):
         s = self.solver
         grid = s.discretisation
         ib = immersed_boundary_config(self.config)
+        rtol = ib["projection_rtol"]
+        if rtol is None:
+            rtol = PROJECTION_RTOL if self.coupling_rtol is None else min(PROJECTION_RTOL, 1e-2 * self.coupling_rtol)
         self.body = body_for_case(self.config, interface, grid.immersed_box(), self.case_dir, comm=s.mpi,
                                   layout="owned")
         self.forcing = ImmersedForcing(self.body, ib["viscous_forcing"], method=ib["forcing"],
                                        force_spacing=ib["operator_force_spacing"] * finest_spacing(self.config),
-                                       rtol=ib["projection_rtol"], max_iterations=ib["projection_max_iterations"])
+                                       rtol=rtol, max_iterations=ib["projection_max_iterations"])
         s.body_forcing = self.forcing
         self._kin_now = np.array(kinematics, dtype=np.float64).reshape(-1, 12)
         self._follow_body(self._kin_now)            # a refined grid refines around it before the first step
@@ -189,10 +200,6 @@ class NavierStokesParticipant(FluidSolver):
             rows["fluid/immersed_boundary/operator_builds"] = np.asarray(float(self.body.operator_builds))
             if self.forcing.method == "projection":
                 self._projection_iterations.append(self.forcing.last_iterations)
-                if self.forcing.last_residual > 10.0 * self.forcing.rtol and s.rank == 0:
-                    # the step's Krylov count was fixed by its first solve, whose input was far from this one
-                    log.warning("step %d: the IB projection's constraint residual is %.2e (projection_rtol %g)",
-                                s.steps, self.forcing.last_residual, self.forcing.rtol)
                 rows["fluid/immersed_boundary/projection_iterations"] = np.asarray(float(self.forcing.last_iterations))
                 rows["fluid/immersed_boundary/constraint_residual"] = np.asarray(float(self.forcing.last_residual))
         if self.fields_interval > 0 and s.steps % self.fields_interval == 0:
@@ -305,8 +312,19 @@ class NavierStokesParticipant(FluidSolver):
         write_body_vtu(folder / f"body_{s.steps:06d}.vtu", self.body, s.rho)
 
 
+def implicit_load_tolerance(case: dict) -> float | None:
+    """The tightest relative force/moment limit of the case's implicit coupling (None: explicit coupling or no
+    relative load limit)."""
+    coupling = case.get("coupling") or {}
+    if coupling.get("scheme") != "implicit":
+        return None
+    limits = [m["relative"] for m in coupling.get("convergence", [])
+              if m.get("data") in ("force", "moment") and m.get("relative") is not None]
+    return min(limits) if limits else None
+
+
 def build(context: SolverContext) -> NavierStokesParticipant:
     case = context.case
     return NavierStokesParticipant(case["fluid"], comm=context.comm, results_dir=context.results_dir,
                                    fields_interval=case.get("output", {}).get("fields_interval", 0),
-                                   case_dir=context.case_dir)
+                                   case_dir=context.case_dir, coupling_rtol=implicit_load_tolerance(case))
