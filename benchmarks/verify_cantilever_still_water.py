@@ -76,15 +76,21 @@ def analyse(results: Path, f_vac: float):
     return out
 
 
-def main():
+def command_line(default_dir: str, doc: str | None = None):
+    """(arguments, `fsi` command prefix, environment) of a verification script: --dir, --set k=v ...;
+    `doc`: also --run."""
     ap = argparse.ArgumentParser()
-    ap.add_argument("--run", action="store_true", help="run the case first (fsi run)")
-    ap.add_argument("--dir", default="results/verify_cantilever_still_water")
+    if doc is not None:
+        ap.add_argument("--run", action="store_true", help=doc)
+    ap.add_argument("--dir", default=default_dir)
     ap.add_argument("--set", action="append", default=[])
-    args = ap.parse_args()
-    results = Path(args.dir)
     env = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
-    fsi = [sys.executable, "-m", "coupler.cli"]
+    return ap.parse_args(), [sys.executable, "-m", "coupler.cli"], env
+
+
+def main():
+    args, fsi, env = command_line("results/verify_cantilever_still_water", "run the case first (fsi run)")
+    results = Path(args.dir)
     if args.run:
         cmd = fsi + ["run", str(CASE), "--output", str(results)] + [a for s in args.set for a in ("--set", s)]
         subprocess.run(cmd, check=True, env=env, cwd=ROOT)

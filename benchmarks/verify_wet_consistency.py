@@ -8,9 +8,7 @@ difference (the issue's bound: 0.5 %).
 """
 from __future__ import annotations
 
-import argparse
 import json
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -19,7 +17,7 @@ import h5py
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "benchmarks"))
-from verify_cantilever_still_water import damped_fit  # noqa: E402
+from verify_cantilever_still_water import command_line, damped_fit  # noqa: E402
 
 CASE = ROOT / "cases" / "verification" / "cantilever_still_water.yaml"
 COMMON = ["fluid.immersed_boundary.constraint=no_penetration", "fluid.base_cells=[32, 32, 24]"]
@@ -27,13 +25,8 @@ PLUCK = ["coupling.acceleration={method: iqn-ils, initial_jacobian: added_mass}"
 
 
 def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--dir", default="results/verify_wet_consistency")
-    ap.add_argument("--set", action="append", default=[])
-    args = ap.parse_args()
+    args, fsi, env = command_line("results/verify_wet_consistency")
     out = Path(args.dir)
-    env = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
-    fsi = [sys.executable, "-m", "coupler.cli"]
     sets = [a for s in COMMON + args.set for a in ("--set", s)]
     subprocess.run(fsi + ["modes", str(CASE), "--wet", "--output", str(out / "wet"), "--set", "wet_modes.modes=1",
                           "--set", "wet_modes.subspace=2"] + sets, check=True, env=env, cwd=ROOT)
