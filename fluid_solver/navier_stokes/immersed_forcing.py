@@ -74,11 +74,12 @@ class ImmersedForcing:
     # -- the IB projection ------------------------------------------------------------------------------
     def projection_for(self, solver) -> ConstrainedProjection:
         """The constrained projection on the solver's current grid (made again after a regrid)."""
-        if self._projection is None or self._projection_grid is not solver.discretisation:
+        grid = (id(solver.discretisation), solver.regrids)     # a composite grid regrids in place
+        if self._projection is None or self._projection_grid != grid:
             if self._projection is not None:
                 self._projection.destroy()
             self._projection = ConstrainedProjection(solver, self.body, self.force_spacing, self.rtol)
-            self._projection_grid = solver.discretisation
+            self._projection_grid = grid
         self._projection.refresh()
         return self._projection
 

@@ -11,14 +11,16 @@ from stokes_reference import fit_force
 
 
 def test_refined_cylinder_gives_the_uniform_grids_added_mass_and_damping():
-    # beta = 20, KC = 0.063, 8 D box, D/h = 16 on the finest level; 2 periods, fit over the second. Measured:
-    # uniform 128 x 128 x 2 (32768 cells): C_a 1.61056, damping 0.57249; one level around the body from a
-    # 64 x 64 x 1 base (5468 leaf cells, 16.7 %): C_a 1.61043 (-0.008 %), damping 0.57281 (+0.054 %).
-    # The bound: within 1 % using <= 25 % of the cells (wall time: benchmarks/amr_cylinder.py).
+    # beta = 20, KC = 0.063, 8 D box, D/h = 16 on the finest level, 50 steps per period (the comparison is at
+    # equal dt; the IB projection holds the forces at any nu dt/h^2, docs/fsi.md); 2 periods, fit over the
+    # second. Measured: uniform 128 x 128 x 2 (32768 cells): C_a 1.48947, damping 0.54497; one level around
+    # the body from a 64 x 64 x 1 base (5468 leaf cells, 16.7 %): C_a 1.48966 (+0.013 %), damping 0.54514
+    # (+0.032 %). The bound: within 1 % using <= 25 % of the cells (wall time:
+    # benchmarks/amr_cylinder.py).
     results = {}
     for name, extra in (("uniform", []), ("refined", refined(16))):
-        case, structure, fluid = _cylinder(16, extra)
-        t, F = run_prescribed(fluid, structure, 200, case["time"]["dt"])
+        case, structure, fluid = _cylinder(16, extra, steps_per_period=50)
+        t, F = run_prescribed(fluid, structure, 100, case["time"]["dt"])
         L = case["structure"]["geometry"]["points"][1][2]
         results[name] = fit_force(t, F[:, 0], 2.0e-4, 0.05, 1000.0, 0.02, L)
         s = fluid.solver
