@@ -3,7 +3,8 @@
 `python -m fluid_solver CASE` and `python -m structure_solver CASE` both end up in `main(role, argv)`.
 Every rank of the role runs the same loop; rank 0 of the role answers the coupler. The messages
 (docs/design.md §2): interface (structure -> coupler -> fluid), begin, solve, commit, finish, stop; replies
-ready, loads / kinematics, records, finished; error and stopped from any rank. Optional capabilities:
+ready, loads / kinematics, records, finished; error and stopped from any rank; setup from rank 0 before
+set-up work (a regrid), which the coupler's watchdog allows the first reply's time. Optional capabilities:
 added_mass, wet_start, wet_step (`fsi modes --wet`), acceleration_rate and linear_response (the added-mass
 Jacobian of IQN-ILS).
 """
@@ -91,6 +92,12 @@ class Participant:
             header = dict(header or {})
             header["log"] = self.logs.take()
             self.channel.send(0, kind, header, arrays)
+
+    def announce_setup(self, what: str) -> None:
+        """`SolverContext.announce_setup`: rank 0 tells the coupler before the set-up work starts (a notice,
+        not a reply: the coupler is waiting for the reply that includes the work)."""
+        if self.is_root:
+            self.channel.send(0, "setup", {"what": what})
 
     def next_message(self) -> protocol.Message:
         msg = self.channel.receive(source=0)
@@ -260,6 +267,7 @@ def main(role: str, argv=None, factory=None) -> int:
         factory = factory or registry.solver_factory(role, case[role]["solver"])
         solver = factory(context)
         participant = Participant(role, conn, solver, context, logs)
+        context.on_setup = participant.announce_setup
         participant.start()
         return participant.loop()
     except StopRequested:

@@ -35,7 +35,9 @@ STOP_SIGNAL: list = [None]
 # `fsi run` kills the job outright at 4.5 s (coupler/launcher.py).
 FINAL_CHECKPOINT_BUDGET_S, STOP_BUDGET_S = 2.0, 3.5
 # Watchdog of the solve and commit replies (coupling.solve_timeout_s unset): 10x the slowest reply seen, at
-# least 60 s, and 600 s before the first reply of the run (set-up work in a first solve).
+# least 60 s; 600 s for the first reply of the run and for a reply a solver announced set-up work for (a
+# `setup` notice: a regrid rebuilds the grid, operators and solvers like a first solve). Those replies do not
+# count as the slowest: the limit of the ordinary ones stays what they take.
 AUTO_TIMEOUT_FACTOR, AUTO_TIMEOUT_MIN_S, FIRST_REPLY_TIMEOUT_S = 10.0, 60.0, 600.0
 
 
@@ -101,18 +103,29 @@ class Postbox:
     """The coupler's view of both solver groups: posts to all ranks, waits politely for replies, and turns an
     `error` message from any rank of any group into `ParticipantFailed` while waiting for anything."""
 
-    def __init__(self, channels: dict[str, protocol.Channel], solve_timeout_s: float | None = None):
+    def __init__(self, channels: dict[str, protocol.Channel], solve_timeout_s: float | None = None, log=None):
         self.channels = channels
         self.inbox: list[tuple[str, protocol.Message]] = []
         self.solve_timeout_s = solve_timeout_s      # None: automatic (see AUTO_TIMEOUT_FACTOR)
-        self.slowest_s = None                       # slowest watched reply so far
+        self.slowest_s = None                       # slowest ordinary watched reply so far
+        self.setup = {}                             # role -> what: set-up work announced for its next reply
+        self.log = log
 
-    def timeout_s(self) -> float:
+    def timeout_s(self, role: str | None = None) -> float:
         if self.solve_timeout_s is not None:
             return self.solve_timeout_s
-        if self.slowest_s is None:
+        if self.slowest_s is None or role in self.setup:
             return FIRST_REPLY_TIMEOUT_S
         return max(AUTO_TIMEOUT_MIN_S, AUTO_TIMEOUT_FACTOR * self.slowest_s)
+
+    def _describe_limit(self, role: str) -> str:
+        if self.solve_timeout_s is not None:
+            return "coupling.solve_timeout_s"
+        automatic = (f"coupling.solve_timeout_s unset: {AUTO_TIMEOUT_FACTOR:g}x the slowest reply so far, at least "
+                     f"{AUTO_TIMEOUT_MIN_S:g} s")
+        if role in self.setup:
+            return f"{automatic}; {FIRST_REPLY_TIMEOUT_S:g} s after the set-up work announced: {self.setup[role]}"
+        return automatic
 
     def host(self, role: str) -> str:
         addresses = self.channels[role].remote_doorbells
@@ -132,7 +145,15 @@ class Postbox:
                 if msg.kind == "error":
                     raise ParticipantFailed(msg.header["process"], msg.header["reason"],
                                             msg.header.get("input_error", False))
+                if msg.kind == "setup":
+                    self._note_setup(role, msg.header.get("what", "set-up work"))
+                    continue
                 self.inbox.append((role, msg))
+
+    def _note_setup(self, role: str, what: str) -> None:
+        self.setup[role] = what
+        if self.log is not None and self.solve_timeout_s is None:
+            self.log(f"{role}: {what}: set-up work, the watchdog allows its next reply {FIRST_REPLY_TIMEOUT_S:g} s")
 
     def expect(self, role: str, kind: str, watch: str | None = None, interruptible: bool = False,
                deadline: float | None = None, skip_others: bool = False) -> protocol.Message | None:
@@ -140,7 +161,6 @@ class Postbox:
         watchdog applies; `interruptible`: a stop signal raises Interrupted while waiting; `deadline`:
         None is returned when it passes; `skip_others`: other replies still on their way are dropped."""
         start = time.monotonic()
-        limit = start + self.timeout_s() if watch else None
         self._collect()
         # sleep on the doorbell when every peer can ring it and none of our own sends is still in flight
         # (a large send may need this process to drive it); otherwise the polling schedule
@@ -156,12 +176,14 @@ class Postbox:
                         if skip_others:
                             break
                         raise protocol.ProtocolError(f"{role} answered {msg.kind!r}, expected {kind!r}")
-                    if watch:
+                    if watch and self.setup.pop(role, None) is None:
                         waited = time.monotonic() - start
                         self.slowest_s = max(self.slowest_s or 0.0, waited)
                     return msg
             else:
                 now = time.monotonic()
+                # per wait: a set-up notice may arrive while waiting (it precedes the work in the reply)
+                limit = start + self.timeout_s(role) if watch else None
                 if interruptible and STOP_SIGNAL[0] is not None:
                     raise Interrupted(STOP_SIGNAL[0])
                 if limit is not None and now > limit:
@@ -169,10 +191,7 @@ class Postbox:
                     raise ParticipantFailed(
                         f"{role} rank 0{self.host(role)}", f"no answer to {watch} within {limit - start:.3g} s: the "
                         f"process hangs" + (f" (or another of the {size} {role} ranks it waits for)" if size > 1
-                                            else "") + " (watchdog: coupling.solve_timeout_s"
-                        + (")" if self.solve_timeout_s is not None else
-                           f" unset: {AUTO_TIMEOUT_FACTOR:g}x the slowest reply so far, at least "
-                           f"{AUTO_TIMEOUT_MIN_S:g} s)"))
+                                            else "") + f" (watchdog: {self._describe_limit(role)})")
                 if deadline is not None and now > deadline:
                     return None
                 backoff.wait()
@@ -330,7 +349,7 @@ class Run:
 
     def execute(self) -> None:
         case = self.case
-        postbox = Postbox(self.conn.channels, case["coupling"].get("solve_timeout_s"))
+        postbox = Postbox(self.conn.channels, case["coupling"].get("solve_timeout_s"), self.log)
         self.postbox = postbox
         fluid = RemoteSolver(postbox, "fluid", self.log)
         structure = RemoteSolver(postbox, "structure", self.log)

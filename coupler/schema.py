@@ -133,7 +133,8 @@ COUPLING = {
         "solve_timeout_s": {"type": "number", "exclusiveMinimum": 0,
                             "description": "s; a solve or commit not answered by then fails the run naming the "
                                            "process (unset: 10x the slowest answer so far, at least 60 s; 600 s "
-                                           "for the first)"},
+                                           "for the first and for one a solver announced set-up work for, a "
+                                           "regrid); may change on a restart"},
     },
 }
 

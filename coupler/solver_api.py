@@ -249,12 +249,22 @@ class SolverContext:
     case_dir: folder of the case file (relative paths such as STL files resolve against it)
     results_dir: the run's results folder (solvers write their fields below results_dir/<role>/)
     comm: the role's own MPI communicator (mpi4py), or None when used as a plain library
+    on_setup: what `announce_setup` calls (set by the MPI participant; None when used as a plain library)
     """
 
     case: dict
     case_dir: "object"
     results_dir: "object"
     comm: "object" = None
+    on_setup: "object" = None
+
+    def announce_setup(self, what: str) -> None:
+        """Say that set-up work starts now, before the next reply (`what`, e.g. "regrid before step 61"): a
+        new grid, its operators and solvers, work like the run's first solve. In a coupled run the coupler's
+        automatic watchdog then allows that reply the first reply's time instead of 10x the slowest so far
+        (coupler/runner.py); every rank may call it (rank 0 tells the coupler)."""
+        if self.on_setup is not None:
+            self.on_setup(what)
 
     @property
     def rank(self) -> int:

@@ -18,7 +18,9 @@ a0-weighted deficit of that formula, so using another difference (e.g. backward 
 O(dt) mismatch between the two terms that shows up as spurious damping. Loads are identical on every fluid
 rank (F_L is all-reduced inside the forcing), rank 0's are the ones the coupler receives. On a refined
 grid the refinement follows the body: a regrid between steps (never inside a coupling iteration) every
-`refinement.regrid_interval` steps or when a point has moved past the buffer.
+`refinement.regrid_interval` steps or when a point has moved past the buffer. A regrid rebuilds the grid,
+its operators and solvers (set-up work like the first step's): it is announced first (`announce_setup`), so
+that the coupler's watchdog allows the step's first solve the first-reply time.
 
 Without an immersed body a structure with interface nodes gets zero loads (logged at start-up). The
 schema and the semantic checks of the section are in schema.py.
@@ -42,12 +44,14 @@ PROJECTION_RTOL = 1.0e-3
 
 class NavierStokesParticipant(FluidSolver):
     def __init__(self, config: dict, comm=None, results_dir=None, fields_interval: int = 0, case_dir=".",
-                 coupling_rtol: float | None = None):
+                 coupling_rtol: float | None = None, announce_setup=None):
         """coupling_rtol: the tightest relative load limit of an implicit coupling (None: not coupled
-        implicitly), which sets the IB projection's default tolerance (projection_rtol)."""
+        implicitly), which sets the IB projection's default tolerance (projection_rtol); announce_setup(what):
+        called before set-up work (`SolverContext.announce_setup`; None: nobody)."""
         from .solver import NavierStokesSolver
 
         self.config = config
+        self.announce_setup = announce_setup or (lambda what: None)
         self.case_dir = case_dir
         self.coupling_rtol = coupling_rtol
         self.results_dir = results_dir
@@ -128,6 +132,7 @@ class NavierStokesParticipant(FluidSolver):
         s = self.solver
         positions = None if self.body is None else self.body.positions
         if s.discretisation.regrid_due(s.steps, positions):
+            self.announce_setup(f"regrid before step {s.steps + 1}")
             if self.body is None:
                 s.regrid()                     # the vorticity criterion moves the refinement (regions stay)
             elif self._follow_body(self._kin_now):
@@ -327,4 +332,5 @@ def build(context: SolverContext) -> NavierStokesParticipant:
     case = context.case
     return NavierStokesParticipant(case["fluid"], comm=context.comm, results_dir=context.results_dir,
                                    fields_interval=case.get("output", {}).get("fields_interval", 0),
-                                   case_dir=context.case_dir, coupling_rtol=implicit_load_tolerance(case))
+                                   case_dir=context.case_dir, coupling_rtol=implicit_load_tolerance(case),
+                                   announce_setup=context.announce_setup)

@@ -1,6 +1,6 @@
 """Checkpoints are verified before a restart changes anything (issue 16): checksums with a fallback to the
-previous complete checkpoint, the physics fingerprint (changed physics refused listing the keys; output and
-end-time changes allowed), and the history cut only after the restart state has loaded."""
+previous complete checkpoint, the physics fingerprint (changed physics refused listing the keys; output,
+end-time and timeout changes allowed), and the history cut only after the restart state has loaded."""
 from __future__ import annotations
 
 import json
@@ -92,8 +92,10 @@ def test_restart_with_other_physics_is_refused_listing_the_keys(full, tmp_path):
                   "coupling.acceleration.method: 'aitken' -> 'iqn-ils'"):
         assert shown in proc.stderr, proc.stderr
     assert (out / "history.h5").read_bytes() == history
-    # output and end-time changes are allowed (into a new folder, from the results folder's latest checkpoint)
-    proc = run(case, tmp_path / "longer", "time.end=0.25", "output.progress_interval_s=0.5", restart=out)
+    # output, end-time and watchdog changes are allowed (into a new folder, from the results folder's latest
+    # checkpoint): run control, not physics
+    proc = run(case, tmp_path / "longer", "time.end=0.25", "output.progress_interval_s=0.5",
+               "coupling.solve_timeout_s=120", restart=out)
     assert proc.returncode == 0, proc.stderr
     with h5py.File(tmp_path / "longer" / "history.h5", "r") as h:
         assert h["time"].shape == (50,)

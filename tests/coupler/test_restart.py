@@ -110,6 +110,7 @@ def _restarted_cylinder_matches(tmp_path, sets):
     proc = run(case, again, *sets, restart=full)
     assert proc.returncode == 0, proc.stderr
     assert_same_history(full, again)
+    return full
 
 
 def test_immersed_boundary_restart(tmp_path):
@@ -121,8 +122,11 @@ def test_immersed_boundary_restart(tmp_path):
 
 def test_refined_immersed_boundary_restart(tmp_path):
     """The same on a refined grid (one level around the body, regrids every 3 steps): the hierarchy is
-    rebuilt from the checkpointed surface points, so the restarted run continues bit for bit."""
-    _restarted_cylinder_matches(tmp_path, ["time.end=2.0", "output.checkpoint_interval=4",
-                                           "fluid.base_cells=[16, 16, 1]",
-                                           "fluid.refinement={levels: 1, buffer_cells: 2, regrid_interval: 3}",
-                                           "structure.motion.amplitude=[0.004, 0.0, 0.0]"])
+    rebuilt from the checkpointed surface points, so the restarted run continues bit for bit. Each regrid is
+    announced to the coupler as set-up work (the watchdog's first-reply allowance for that step's solve)."""
+    full = _restarted_cylinder_matches(tmp_path, ["time.end=2.0", "output.checkpoint_interval=4",
+                                                  "fluid.base_cells=[16, 16, 1]",
+                                                  "fluid.refinement={levels: 1, buffer_cells: 2, regrid_interval: 3}",
+                                                  "structure.motion.amplitude=[0.004, 0.0, 0.0]"])
+    log = (full / "log.txt").read_text()
+    assert "fluid: regrid before step 4: set-up work, the watchdog allows its next reply 600 s" in log, log
