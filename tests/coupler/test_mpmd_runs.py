@@ -43,18 +43,26 @@ ACCELERATIONS = {"aitken": "{method: aitken}", "iqn-ils": "{method: iqn-ils}",
                  "iqn-ils-added-mass": "{method: iqn-ils, initial_jacobian: added_mass, added_mass_modes: 3}"}
 
 
+# 2.5 s: 3.6 periods of 0.70 s. The discrete period and the iterations per step are settled from the first
+# period on; measured at 2.5 s vs 5 s: frequency error -4.388e-4 vs -4.389e-4 (all three methods), mean
+# iterations Aitken 4.37 vs 4.35, IQN-ILS 3.006 vs 3.003, with the added-mass Jacobian 3.0 vs 3.0, the
+# identified frequency -4.33e-4 vs -4.38e-4 (5.4e-6 vs 1.4e-6 from the crossings)
+STEPS = 500
+
+
 @pytest.mark.parametrize("method", sorted(ACCELERATIONS))
 def test_implicit_oscillator_on_added_mass(write_case, tmp_path, method):
-    proc, out, _ = run_case(write_case, tmp_path, "time.end=5.0", f"coupling.acceleration={ACCELERATIONS[method]}")
+    proc, out, _ = run_case(write_case, tmp_path, f"time.end={STEPS * 0.005}",
+                            f"coupling.acceleration={ACCELERATIONS[method]}")
     assert proc.returncode == 0, proc.stderr
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["status"] == "completed" and summary["steps"] == 1000
+    assert summary["status"] == "completed" and summary["steps"] == STEPS
     assert summary["ranks"] == {"coupler": 1, "fluid": 1, "structure": 1}
     with h5py.File(out / "history.h5") as h:
         t, x = h["time"][:], h["probes/body/displacement"][:, 0]
-        assert h["coupling/iterations"].shape == (1000,)
-        assert h["interface/force_total"].shape == (1000, 3)
-        assert h["structure/energy"].shape == (1000,)        # scalar rows stay scalars
+        assert h["coupling/iterations"].shape == (STEPS,)
+        assert h["interface/force_total"].shape == (STEPS, 3)
+        assert h["structure/energy"].shape == (STEPS,)        # scalar rows stay scalars
     f = zero_crossing_frequency(t, x)
     # Discretisation error at dt = T/126: Newmark period error (w dt)^2/12 = 0.02 %, BDF2 velocity
     # differencing in the fluid (h w)^2/3 on the added-mass share = 0.06 %: 0.2 % bounds both.
@@ -72,10 +80,10 @@ def test_implicit_oscillator_on_added_mass(write_case, tmp_path, method):
         # the Jacobian is exact here (3 DOFs, linear): predictor, Newton step, force confirmed -- every step
         assert summary["coupling"]["iterations_max"] == 3 and mean == 3.0, summary["coupling"]
         assert "initial Jacobian: the fluid's added-mass operator on 3 vacuum modes" in (out / "log.txt").read_text()
-    # measured: Aitken 4.35, IQN-ILS 3.00 (relative limits 1e-7 force, 1e-8 displacement/velocity)
+    # measured: Aitken 4.37, IQN-ILS 3.01 (relative limits 1e-7 force, 1e-8 displacement/velocity)
     assert mean <= (5.0 if method == "aitken" else 3.5), mean
     (tmp_path / f"mean_{method}").write_text(str(mean))
-    assert (out / "case.yaml").exists() and (out / "log.txt").read_text().count("it ") > 1000
+    assert (out / "case.yaml").exists() and (out / "log.txt").read_text().count("it ") > STEPS
 
 
 def explicit_growth_theory(dt):

@@ -1,4 +1,5 @@
-"""Flow-only runs through the normal CLI (`structure: {solver: none}`): probes in history.h5, fields."""
+"""Flow-only runs through the normal CLI (`structure: {solver: none}`): probes in history.h5, fields; one
+Taylor-Green run on 1 rank is the reference of the probe/field checks and of the 2-rank run."""
 import shutil
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -21,8 +22,15 @@ def fsi_run(case, out, *sets):
     return h5py.File(out / "history.h5", "r")
 
 
-def test_taylor_green_case_probes_and_fields(tmp_path):
-    h = fsi_run("taylor_green.yaml", tmp_path, "time.end=0.25", "output.fields_interval=10")
+@pytest.fixture(scope="module")
+def taylor_green(tmp_path_factory):
+    """The case to t = 0.25 s (20 steps) on 1 rank, fields every 5 steps: (results folder, history)."""
+    out = tmp_path_factory.mktemp("taylor_green")
+    return out, fsi_run("taylor_green.yaml", out, "time.end=0.25", "output.fields_interval=5")
+
+
+def test_taylor_green_case_probes_and_fields(taylor_green):
+    tmp_path, h = taylor_green
     t = h["time"][:]
     vel = h["fluid/probes/quarter/velocity"][:]
     assert vel.shape == (20, 3) and np.allclose(t[-1], 0.25)
@@ -32,7 +40,7 @@ def test_taylor_green_case_probes_and_fields(tmp_path):
     # fields: XDMF temporal collection pointing at datasets that exist, with the right shapes
     xdmf = ET.parse(tmp_path / "fluid" / "fields.xdmf").getroot()
     items = [d for d in xdmf.iter("DataItem") if d.get("Format") == "HDF"]
-    assert len(items) == 3 * 3          # steps 0, 10, 20 x (velocity, pressure, vorticity)
+    assert len(items) == 5 * 3          # steps 0, 5, 10, 15, 20 x (velocity, pressure, vorticity)
     with h5py.File(tmp_path / "fluid" / "fields.h5", "r") as f:
         for item in items:
             path = item.text.split(":", 1)[1]
@@ -52,17 +60,18 @@ def test_cavity_re100_through_the_cli(tmp_path):
         assert abs(value - ref) < 0.006, (name, value, ref)
 
 
-def test_two_fluid_ranks_through_the_cli_match_one(tmp_path):
-    one = fsi_run("taylor_green.yaml", tmp_path / "one", "time.end=0.125", "output.fields_interval=5")
+def test_two_fluid_ranks_through_the_cli_match_one(taylor_green, tmp_path):
+    # against the first 10 steps of the 1-rank run (a step does not depend on time.end)
+    one_folder, one = taylor_green
     two = fsi_run("taylor_green.yaml", tmp_path / "two", "time.end=0.125", "output.fields_interval=5",
                   "fluid.ranks=2")
-    a, b = one["fluid/probes/quarter/velocity"][:], two["fluid/probes/quarter/velocity"][:]
+    a, b = one["fluid/probes/quarter/velocity"][:10], two["fluid/probes/quarter/velocity"][:]
     assert a.shape == b.shape == (10, 3)
     assert np.abs(a - b).max() < 1e-10          # solver tolerance (rtol 1e-10); measured 4e-15
     # the fields gathered from two slabs are the one-rank fields
-    with h5py.File(tmp_path / "one" / "fluid" / "fields.h5", "r") as f1, \
+    with h5py.File(one_folder / "fluid" / "fields.h5", "r") as f1, \
             h5py.File(tmp_path / "two" / "fluid" / "fields.h5", "r") as f2:
-        assert sorted(f1) == sorted(f2) == ["step_00000000", "step_00000005", "step_00000010"]
+        assert sorted(f2) == ["step_00000000", "step_00000005", "step_00000010"] and set(f2) <= set(f1)
         for name in ("velocity", "pressure", "vorticity_magnitude"):
             x, y = f1[f"step_00000010/{name}"][:], f2[f"step_00000010/{name}"][:]
             assert np.abs(x - y).max() < 1e-10 * max(1.0, np.abs(x).max())
