@@ -333,4 +333,5 @@ def build(context: SolverContext) -> NavierStokesParticipant:
     return NavierStokesParticipant(case["fluid"], comm=context.comm, results_dir=context.results_dir,
                                    fields_interval=case.get("output", {}).get("fields_interval", 0),
                                    case_dir=context.case_dir, coupling_rtol=implicit_load_tolerance(case),
-                                   announce_setup=context.announce_setup)
+                                   # a context of the caller's own (tests, scripts) may not announce anything
+                                   announce_setup=getattr(context, "announce_setup", None))
