@@ -78,14 +78,17 @@ class ForcePatches:
 class ConstrainedProjection:
     """solver: NavierStokesSolver; body: its ImmersedBody (moved to the kinematics of the solve before
     `refresh`); force_spacing: patch side [m] (0: one unknown per point); rtol: the solve's tolerance, which
-    sets the inner pressure solves' (PRESSURE_RTOL_FACTOR rtol). The work vectors are the layout of the
-    solver's grid at construction: make a new one after a regrid."""
+    sets the inner pressure solves' (PRESSURE_RTOL_FACTOR rtol); reference_positions: (nL, 3) [m] that
+    assign the points to patches. The work vectors are the layout of the solver's grid at construction:
+    make a new one after a regrid."""
 
-    def __init__(self, solver, body, force_spacing: float, rtol: float):
+    def __init__(self, solver, body, force_spacing: float, rtol: float, reference_positions=None):
         self.solver, self.body = solver, body
         self.grid = solver.discretisation
         self.rtol = float(rtol)
-        self.patches = ForcePatches.in_cubes(body.positions, self._point_weights(), float(force_spacing))
+        # the patches of the points where they are in `reference_positions` (default: where they are now)
+        positions = body.positions if reference_positions is None else reference_positions
+        self.patches = ForcePatches.in_cubes(positions, self._point_weights(), float(force_spacing))
         self._vec = [v.duplicate() for v in solver.u]
         self._tmp = [v.duplicate() for v in solver.u]
         self._rhs = solver.p.duplicate()

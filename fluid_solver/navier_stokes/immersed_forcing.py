@@ -78,7 +78,11 @@ class ImmersedForcing:
         if self._projection is None or self._projection_grid != grid:
             if self._projection is not None:
                 self._projection.destroy()
-            self._projection = ConstrainedProjection(solver, self.body, self.force_spacing, self.rtol)
+            # patches of the points at rest, whatever the body's position when (re)built: a restarted run and
+            # a regrid keep the uninterrupted run's patches
+            rest = self.body.interface_map.point_motion(np.zeros((self.body.interface.n_nodes, 12)))[0]
+            self._projection = ConstrainedProjection(solver, self.body, self.force_spacing, self.rtol,
+                                                     reference_positions=rest)
             self._projection_grid = grid
         self._projection.refresh()
         return self._projection
