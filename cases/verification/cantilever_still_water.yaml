@@ -21,7 +21,9 @@ coupling:
   predictor: linear
   max_iterations: 40
   on_max_iterations: abort
-  acceleration: {method: aitken, initial_relaxation: 0.5}
+  # IQN-ILS from the fluid's added-mass Jacobian: 5.75 iterations per step with the IB projection, where
+  # Aitken takes 13-18 (docs/fsi.md)
+  acceleration: {method: iqn-ils, initial_jacobian: added_mass}
   convergence:
     - {data: force, relative: 1.0e-4}
     - {data: displacement, relative: 1.0e-5, absolute: 1.0e-12}
@@ -37,7 +39,7 @@ fluid:
   domain: {lower: [-0.32, -0.32, 0.0], upper: [0.32, 0.32, 0.48]}
   base_cells: [48, 48, 36]
   boundaries: {x_min: slip, x_max: slip, y_min: slip, y_max: slip, z_min: slip, z_max: slip}
-  immersed_boundary: {surface: generated, forcing_iterations: 10, kernel: roma3, retraction: 0.3}
+  immersed_boundary: {surface: generated}    # the defaults: IB projection, no_slip, retraction 0.5 h
 structure:
   solver: timoshenko
   ranks: 1

@@ -218,13 +218,18 @@ class ConstrainedProjection:
         while self.norm(r) > tolerance and its < max_iterations:
             q_points = self.apply(patches.to_points(p), diffusion=diffusion)
             q = patches.mean(q_points)
-            alpha = rr / float(np.sum(w * p * q))
+            curvature = float(np.sum(w * p * q))
+            if curvature <= 0.0:         # p in the operator's null space (semi-definite): nothing more to gain
+                break
+            alpha = rr / curvature
             z += alpha * p
             r -= alpha * q
             residual -= alpha * q_points
             rr, previous = float(np.sum(w * r * r)), rr
-            p = r + (rr / previous) * p
             its += 1
+            if rr == 0.0:
+                break
+            p = r + (rr / previous) * p
         return z, its, residual
 
     def gmres(self, z: np.ndarray, residual: np.ndarray, tolerance: float, max_iterations: int,

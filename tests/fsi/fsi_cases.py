@@ -27,6 +27,11 @@ def oscillating_cylinder_fluid(cells_per_diameter: int, box_diameters: float = 8
     }
 
 
+#: --set overrides for the first wave's immersed boundary: multi-direct forcing after the viscous step
+DIRECT_FORCING = ["fluid.immersed_boundary.forcing=direct", "fluid.immersed_boundary.forcing_iterations=10",
+                  "fluid.immersed_boundary.retraction=0.3", "fluid.immersed_boundary.viscous_forcing=explicit"]
+
+
 def run_prescribed(participant, structure, steps: int, dt: float):
     """Drive a fluid participant with a prescribed structure, one solve per step; returns times (n,) and
     total forces (n, 3) [N]."""

@@ -10,7 +10,7 @@ import h5py
 import numpy as np
 import pytest
 
-from fsi_cases import cylinder_overrides, refined_overrides
+from fsi_cases import DIRECT_FORCING, cylinder_overrides, refined_overrides
 
 ROOT = Path(__file__).resolve().parents[2]
 pytestmark = [pytest.mark.mpi, pytest.mark.skipif(shutil.which("mpiexec") is None, reason="no mpiexec")]
@@ -27,20 +27,27 @@ def fsi_run(case, out, *sets):
             {"tip": h["probes/tip/displacement"][:]} if "probes/tip" in h else {})
 
 
+#: the IB projection to 1e-8 (default 1e-3), so 1 and 2 fluid ranks can be compared at 1e-7
+TIGHT_PROJECTION = "fluid.immersed_boundary.projection_rtol=1e-8"
+
+
 def test_two_fluid_ranks_give_the_one_rank_force(tmp_path):
     # slabs along x cut through the cylinder: interpolation partial sums are all-reduced, each rank
-    # spreads onto the faces it owns. Equal to the solvers' tolerance (rtol 1e-10 on the velocity and
-    # pressure solves); measured 5.5e-16 of the force amplitude (the Krylov iterates happen to agree too)
-    sets = cylinder_overrides(8, 25, box_diameters=4.0, periods=0.4)
+    # spreads onto the faces it owns. Equal to the solvers' tolerance: the IB projection's at 1e-8 here
+    # (its pressure solves at 1e-10; the 2-rank multigrid is not the 1-rank one, so the inner solves differ
+    # at their tolerance; measured: 1.3e-8 of the force amplitude at 1e-8, asserted 1e-7)
+    sets = cylinder_overrides(8, 25, box_diameters=4.0, periods=0.4) + [TIGHT_PROJECTION]
     one = fsi_run("oscillating_cylinder.yaml", tmp_path / "one", *sets)
     two = fsi_run("oscillating_cylinder.yaml", tmp_path / "two", *sets, "fluid.ranks=2")
     F1, F2 = one["interface/force_total"], two["interface/force_total"]
     assert F1.shape == (10, 3) and np.abs(F1[:, 0]).max() > 0
-    np.testing.assert_allclose(F2, F1, rtol=0, atol=1e-10 * np.abs(F1).max())
+    np.testing.assert_allclose(F2, F1, rtol=0, atol=1e-7 * np.abs(F1).max())
 
 
 def test_first_fsi_cantilever_in_still_liquid(tmp_path):
-    # timoshenko + navier_stokes, Aitken, coarse grid D/h = 5 (32 x 32 x 24 cells), 2 s (1.6 periods).
+    # timoshenko + navier_stokes with the first wave's settings (multi-direct forcing, Aitken; the IB
+    # projection's coupled run: benchmarks/verify_wet_consistency.py), coarse grid D/h = 5 (32 x 32 x 24
+    # cells), 2 s (1.6 periods).
     # Reference f_vac sqrt(m / (m + m_a)) with C_a(beta ~ 20) from Stokes, plus 2.5-5 % confinement of the
     # 6.4 D box. The direct-forcing IB overestimates C_a by O(h) (oscillating cylinder: +17 % at D/h = 8,
     # +7 % at 16), so at D/h = 5 the frequency comes out low: measured -12.3 % on this 2 s record
@@ -51,7 +58,8 @@ def test_first_fsi_cantilever_in_still_liquid(tmp_path):
     from verify_cantilever_still_water import analyse
 
     out = tmp_path / "cantilever"
-    fsi_run("cantilever_still_water.yaml", out, "fluid.base_cells=[32, 32, 24]", "time.end=2.0")
+    fsi_run("cantilever_still_water.yaml", out, "fluid.base_cells=[32, 32, 24]", "time.end=2.0", *DIRECT_FORCING,
+            "coupling.acceleration={method: aitken, initial_relaxation: 0.5}")
     r = analyse(out, f_vac=1.05250)     # `fsi modes` of the case (timoshenko, 12 elements): 1.0525 Hz
     assert -0.20 < r["frequency_error"] < -0.05, r
     assert abs(r["zeta_measured"] / r["zeta_reference"] - 1.0) < 0.3, r
@@ -66,12 +74,13 @@ def test_refined_cylinder_through_fsi_run_on_two_fluid_ranks(tmp_path):
     import json
     import xml.etree.ElementTree as ET
 
-    sets = cylinder_overrides(8, 25, periods=0.4) + refined_overrides(8) + ["output.fields_interval=5"]
+    sets = cylinder_overrides(8, 25, periods=0.4) + refined_overrides(8) + ["output.fields_interval=5",
+                                                                            TIGHT_PROJECTION]
     one = fsi_run("oscillating_cylinder.yaml", tmp_path / "one", *sets)
     two = fsi_run("oscillating_cylinder.yaml", tmp_path / "two", *sets, "fluid.ranks=2")
     F1, F2 = one["interface/force_total"], two["interface/force_total"]
     assert F1.shape == (10, 3) and np.abs(F1[:, 0]).max() > 0
-    np.testing.assert_allclose(F2, F1, rtol=0, atol=1e-8 * np.abs(F1).max())
+    np.testing.assert_allclose(F2, F1, rtol=0, atol=1e-7 * np.abs(F1).max())
     fluid = json.loads((tmp_path / "two" / "summary.json").read_text())["fluid"]
     assert fluid["levels"] == 1 and fluid["cells_uniform_equivalent"] == 64 * 64 * 2
     assert 0 < fluid["cells"] < 0.5 * fluid["cells_uniform_equivalent"]

@@ -75,7 +75,9 @@ def test_default_settings_give_the_stokes_added_mass_and_damping(beta, steps_per
     ca, damping = fit_force(t, force[:, 0], A, F, RHO, D, L)
     assert abs(ca / ca_exact - 1.0) < 0.02, (ca, ca_exact)
     assert abs(damping / damping_exact - 1.0) < 0.05, (damping, damping_exact)
-    assert np.abs(force[:, 1:]).max() < 1e-6 * np.abs(force[:, 0]).max()        # symmetric: no lift
+    # lift: the force patches' lattice does not share the cylinder's symmetry (the operator's x-y coupling
+    # is 7e-5 of C_a, docs/wet_modes.md); measured 9e-5 of the in-line force amplitude
+    assert np.abs(force[:, 1:]).max() < 3e-4 * np.abs(force[:, 0]).max()
 
 
 @pytest.mark.parametrize("beta, cells, warns", [(100.0, 8, True), (10.0, 16, False)])

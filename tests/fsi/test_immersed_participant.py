@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from fluid_solver.navier_stokes.participant import NavierStokesParticipant, build
-from fsi_cases import cylinder_case, run_prescribed
+from fsi_cases import DIRECT_FORCING, cylinder_case, run_prescribed
 from stokes_reference import fit_force, stokes_coefficients
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -84,11 +84,6 @@ def test_free_stream_a_body_moving_with_a_uniform_stream_feels_no_force():
     assert fluid.body.operator_builds == builds + 4        # the points moved: operators rebuilt each step
     for d in range(3):
         np.testing.assert_allclose(fluid.solver.u[d].getArray(), U[d], rtol=0, atol=1e-13)
-
-
-#: the settings of the first wave's verification: multi-direct forcing after the viscous step
-DIRECT_FORCING = ["fluid.immersed_boundary.forcing=direct", "fluid.immersed_boundary.forcing_iterations=10",
-                  "fluid.immersed_boundary.retraction=0.3", "fluid.immersed_boundary.viscous_forcing=explicit"]
 
 
 def test_direct_forcing_added_mass_converges_towards_stokes():
