@@ -45,7 +45,8 @@ class ImmersedBody:
         self.positions = None
         self.velocities = None
         self.operators: BoxOperators | None = None
-        self.operator_builds = 0
+        self.operator_builds = 0          # J, S made for new positions (refilled or assembled)
+        self.operator_assemblies = 0      # of which assembled from scratch (a stencil moved, a new grid)
         self.last_result: ForcingResult | None = None
         # optional (to_unknown, n) per component: the solver's own face numbering (operators.remap_faces),
         # e.g. the finest level of a refined grid (`place_on` after a regrid)
@@ -69,17 +70,26 @@ class ImmersedBody:
         return inside.astype(np.float64)
 
     def move(self, kinematics: np.ndarray) -> None:
-        """Place the points for node kinematics (n, 12); rebuild J and S only if a point moved."""
+        """Place the points for node kinematics (n, 12); rebuild J and S only if a point moved (refill
+        their weights only if every point stayed within its stencils)."""
         positions, velocities = self.interface_map.point_motion(kinematics)
         self.velocities = velocities
         if self.constraint == "no_penetration":
             self.normals = self.interface_map.point_normals(kinematics)
         if self.operators is None or not np.array_equal(positions, self.positions):
             self.positions = positions
-            self.operators = BoxOperators.build(self.box, positions, self.surface.area, self.kernel, self.layout,
-                                                spreading=self.face_map is None)
-            if self.face_map is not None:
-                self.operators = remap_faces(self.operators, self.face_map)
+            # points that stayed within their stencils (a coupling iteration moves them by far less than
+            # h): only the weights change; the full assembly (with the remap onto a refined grid's face
+            # numbering, the costly part) only when a stencil moved
+            moved = None if self.operators is None else self.operators.moved(positions)
+            if moved is not None:
+                self.operators = moved
+            else:
+                self.operators = BoxOperators.build(self.box, positions, self.surface.area, self.kernel,
+                                                    self.layout, spreading=self.face_map is None)
+                if self.face_map is not None:
+                    self.operators = remap_faces(self.operators, self.face_map)
+                self.operator_assemblies += 1
             self.inside = self._inside_domain(positions)
             self.operator_builds += 1
 

@@ -42,6 +42,7 @@ from .amr.leaves import LeafNumbering
 from .amr.regrid import RefinementConfig
 from .amr.tagging import merge_tags, surface_tags
 from .discretisation import mpi_max
+from .explicit_terms import ExplicitTermsCache
 from .initial_conditions import initial_state
 from .linear_solvers import KrylovSolver
 from .operators import petsc_matrix, poisson_operator
@@ -90,7 +91,7 @@ class GridTransfer(NamedTuple):
     cells: Callable | None
 
 
-class CompositeGrid:
+class CompositeGrid(ExplicitTermsCache):
     """config: the fluid section with defaults; bounds: Boundaries; points: (N, 3) Lagrangian points [m]
     to refine around (None: only the static `refinement.regions` and the vorticity); `regrid` moves the
     refinement later."""
@@ -168,6 +169,7 @@ class CompositeGrid:
 
     def _assemble(self) -> None:
         """Every operator and KSP of the current hierarchy (start-up and after each regrid)."""
+        self.forget_explicit_terms()
         PETSc, comm, r = self.PETSc, self.comm, self._rank_arg()
         h = self.hierarchy
         self.leaves = lv = LeafNumbering(h)
@@ -251,7 +253,7 @@ class CompositeGrid:
         self.pressure_ksp.set_operator(A, interps, coarse)
 
     # -- explicit terms ----------------------------------------------------------------------------------
-    def explicit_state(self, u):
+    def _explicit_state(self, u):
         """What the explicit terms read: the face Vecs u and copies of their owned values."""
         return u, [u[d].getArray(readonly=True).copy() for d in range(3)]
 
@@ -260,7 +262,7 @@ class CompositeGrid:
         M.mult(u[c], out)
         return out.getArray(readonly=True).reshape(k.shape) + k
 
-    def advection(self, state, scheme: str) -> list:
+    def _advection(self, state, scheme: str) -> list:
         """N_d = -div(u_d u) on every face unknown of every level: the uniform grid's fluxes, with the
         neighbours from FaceValues (see module docstring)."""
         u, values = state
@@ -315,7 +317,7 @@ class CompositeGrid:
             out.append(vec.getArray(readonly=True) + k)
         return np.stack(out, axis=1)
 
-    def stability_limits(self, u, state, nu: float) -> dict:
+    def _stability_limits(self, u, state, nu: float) -> dict:
         """Advective limit dt_cfl = 1 / max_leaves(sum_d |u_d| / dx_d) [s] (cell-centred velocity, each
         leaf's own spacing) and the explicit-diffusion limit of the finest level [s] (informative)."""
         rate = np.sum(np.abs(self.cell_velocity(u)) / self.cell_dx, axis=1)

@@ -20,6 +20,8 @@ import shlex
 import time
 from contextlib import contextmanager
 
+import numpy as np
+
 log = logging.getLogger(__name__)
 
 DEFAULT_OPTIONS = {
@@ -81,6 +83,12 @@ def parse_options(text: str) -> list[tuple[str, str]]:
     return out
 
 
+def _same_array(a, b) -> bool:
+    if a is None or b is None:
+        return a is b
+    return a.shape == b.shape and np.array_equal(a, b)
+
+
 class KrylovSolver:
     """A KSP with a prefix, options from the case, and per-solve statistics."""
 
@@ -114,6 +122,8 @@ class KrylovSolver:
         self.time_s = 0.0          # wall time inside KSPSolve, for the benchmarks' cost split
         self._work = None
         self.warm_started = False
+        self.reused = 0            # solves answered by `reuse` without solving
+        self._reusable = None      # (key, solution, (iterations, residual, warm_started)) of the last reuse=True solve
 
     @property
     def wants_geometric_multigrid(self) -> bool:
@@ -167,9 +177,19 @@ class KrylovSolver:
             for key in inserted:
                 opts.delValue(self.prefix + key)
 
-    def solve(self, rhs, x, warm_start=False) -> int:
+    def solve(self, rhs, x, warm_start=False, reuse=False) -> int:
         """Solve A x = rhs. warm_start: False (zero guess), True (x as given) or "if_better": keep x only
-        if its residual is below |rhs| (one extra mat-vec), so a stale guess never costs iterations."""
+        if its residual is below |rhs| (one extra mat-vec), so a stale guess never costs iterations.
+        reuse: when the operator, rhs and (with a warm start) the guess x are those of this solver's last
+        reusable solve on every rank, x becomes that solve's solution without solving (collective): the
+        coupling iterations of a step repeat the viscous predictor of the same saved state."""
+        if reuse:
+            key = self._solve_key(rhs, x, warm_start)
+            if self._reuse_matches(key):
+                x.setArray(self._reusable[1])
+                self.iterations, self.residual, self.warm_started = self._reusable[2]
+                self.reused += 1
+                return self.iterations
         if self.nullspace is not None:
             self.nullspace.remove(rhs)
         if warm_start == "if_better":
@@ -196,7 +216,26 @@ class KrylovSolver:
                                f"{self.iterations} iterations, residual {self.residual:.3e}); "
                                f"check linear_solvers.{self.name} and the time step")
         log.debug("%s: %d iterations, residual %.3e", self.name, self.iterations, self.residual)
+        if reuse:
+            self._reusable = (key, x.getArray(readonly=True).copy(),
+                              (self.iterations, self.residual, self.warm_started))
         return self.iterations
+
+    def _solve_key(self, rhs, x, warm_start):
+        """What a solve's result depends on: the operator (object and PETSc state), the warm-start mode,
+        copies of rhs and of the guess (when it is used)."""
+        guess = x.getArray(readonly=True).copy() if warm_start else None
+        return (self.matrix, self.matrix.stateGet(), warm_start, rhs.getArray(readonly=True).copy(), guess)
+
+    def _reuse_matches(self, key) -> bool:
+        last = None if self._reusable is None else self._reusable[0]
+        same = (last is not None and last[0] is key[0] and last[1:3] == key[1:3]
+                and _same_array(last[3], key[3]) and _same_array(last[4], key[4]))
+        comm = self.ksp.getComm().tompi4py()
+        if comm.Get_size() > 1:
+            from mpi4py import MPI
+            same = bool(comm.allreduce(same, op=MPI.LAND))
+        return same
 
     def destroy(self) -> None:
         self.ksp.destroy()

@@ -259,7 +259,7 @@ class NavierStokesSolver:
             self._rhs_u[d].setArray(rhs)
             self._ustar[d].setArray(u_now[d])           # warm start from u^n
             t_solve = helm[d].time_s
-            its_u.append(helm[d].solve(self._rhs_u[d], self._ustar[d], warm_start=True))
+            its_u.append(helm[d].solve(self._rhs_u[d], self._ustar[d], warm_start=True, reuse=True))
             self.timers["velocity_solve"] += helm[d].time_s - t_solve
         t2 = _time.perf_counter()
         self.timers["diffusion"] += t2 - t1

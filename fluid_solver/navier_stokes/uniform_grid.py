@@ -15,6 +15,7 @@ import numpy as np
 
 from .advection import advection_term
 from .discretisation import mpi_max
+from .explicit_terms import ExplicitTermsCache
 from .exchange import GhostExchange
 from .grid import GHOSTS, Hierarchy, slab_bounds
 from .initial_conditions import face_coordinates, initial_state, taylor_green
@@ -27,7 +28,7 @@ log = logging.getLogger(__name__)
 MAX_DENSE_COARSE_CELLS = 2048   # largest coarsest multigrid level solved densely (SVD)
 
 
-class UniformMAC:
+class UniformMAC(ExplicitTermsCache):
     """config: the fluid section with defaults; bounds: Boundaries; inlet: InletProfile or None."""
     #: the projection P = I - G (D G)^-1 D is symmetric (D = -G^T, uniform volumes): the IB projection
     #: uses CG (ib_projection.py)
@@ -98,17 +99,17 @@ class UniformMAC:
         self.pressure_ksp.set_operator(self.poisson, interps, coarse_ops)
 
     # -- explicit terms ------------------------------------------------------------------------------------
-    def explicit_state(self, u) -> list:
+    def _explicit_state(self, u) -> list:
         """What the explicit terms read: the padded patch arrays of u."""
         return self.padded_velocity(u)
 
-    def advection(self, state, scheme: str) -> list:
+    def _advection(self, state, scheme: str) -> list:
         """N(u^n) [m/s^2] on the owned faces of each component (flat arrays)."""
         nc = self.layout.patch_cells
         return [advection_term(state, d, nc, self.dx, GHOSTS, scheme)[self.owned_slice(d)].ravel()
                 for d in range(3)]
 
-    def stability_limits(self, u, state, nu: float) -> dict:
+    def _stability_limits(self, u, state, nu: float) -> dict:
         """Advective limit dt_cfl = 1 / max_cells(sum_d |u_d| / dx_d) [s] (cell-centred velocity) and the
         explicit-diffusion limit 1 / (2 nu sum 1/dx^2) [s] (informative: the viscous term is implicit)."""
         g, nc = GHOSTS, self.layout.patch_cells

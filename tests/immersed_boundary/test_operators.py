@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from fluid_solver.immersed_boundary.grid import StaggeredBox
-from fluid_solver.immersed_boundary.operators import BoxOperators
+from fluid_solver.immersed_boundary.operators import BoxOperators, points_near_box
 
 KERNELS = ["roma3", "peskin4"]
 
@@ -171,3 +171,84 @@ def test_interpolation_of_a_smooth_field_is_second_order(kernel, rng):
         errors.append(np.max(np.abs(ops.interpolate(fields) - exact[:, None])))
     ratios = np.array(errors[:-1]) / np.array(errors[1:])
     assert np.all((ratios > 3.5) & (ratios < 4.5)), ratios
+
+
+def _same_operators(a, b):
+    for d in range(3):
+        for A, B in ((a.J[d], b.J[d]), (a.S[d], b.S[d])):
+            assert A.shape == B.shape
+            np.testing.assert_array_equal(A.indptr, B.indptr)        # entry for entry, bit for bit
+            np.testing.assert_array_equal(A.indices, B.indices)
+            np.testing.assert_array_equal(A.data, B.data)
+    np.testing.assert_array_equal(a.active, b.active)
+
+
+def _coupling_iterate(rng, points, h):
+    """Points moved as in a coupling iteration (1e-9 h), a few of them across a stencil boundary (h / 2)."""
+    moved = points + 1e-9 * h * rng.normal(size=points.shape)
+    moved[::37] += 0.5 * h
+    return moved
+
+
+@pytest.mark.parametrize("periodic", [(False, False, False), (True, False, True)])
+def test_moved_points_give_the_operators_of_a_fresh_build(periodic, rng):
+    """`moved` refills the weights of the points that stayed within their stencils and assembles the rows
+    of the others anew: exactly what `build` gives, whatever the history; when most stencils moved it
+    declines (a full build is as cheap)."""
+    cells = np.array([12, 10, 6])
+    whole = StaggeredBox.uniform([0, 0, 0], [1.2, 1.0, 0.6], cells, periodic)
+    part = StaggeredBox(whole.x0, whole.dx, [0, 4, 0], [6, 9, 5], cells, periodic)   # a rank's slab
+    points = rng.uniform([0, 0, 0.15], [1.2, 1.0, 0.45], size=(300, 3))
+    areas = rng.uniform(0.5, 1.5, 300) * whole.h**2
+    for box in (whole, part):
+        ops = BoxOperators.build(box, points, areas, "roma3", layout="owned")
+        x, updates = points, 0
+        for _ in range(4):                      # a history of updates stays equal to fresh builds
+            x = _coupling_iterate(rng, x, whole.h)
+            fresh = BoxOperators.build(box, x, areas, "roma3", layout="owned")
+            moved = ops.moved(x)
+            if moved is None:                   # a point entered or left the slab's neighbourhood
+                assert box is part and not np.array_equal(points_near_box(x, box, ops.kernel), ops.pattern.near)
+                ops = fresh
+                continue
+            _same_operators(moved, fresh)
+            ops, updates = moved, updates + 1
+        assert updates >= 2
+        assert ops.moved(x + 0.6 * whole.dx) is None          # every stencil shifted: assemble anew
+
+
+def test_moved_after_remap_onto_another_numbering_matches_a_fresh_remap(rng):
+    """The refined grid's path: build without S, remap onto the solver's numbering (here a permutation that
+    drops a third of the faces, as another rank's), then update for moved points."""
+    from fluid_solver.immersed_boundary.operators import remap_faces
+
+    whole = StaggeredBox.uniform([0, 0, 0], [1.2, 1.0, 0.6], [12, 10, 6])
+    points = rng.uniform([0.2, 0.2, 0.2], [1.0, 0.8, 0.4], size=(200, 3))
+    areas = np.full(200, whole.h**2)
+    maps = []
+    for d in range(3):
+        n = int(np.prod(whole.owned_face_shape(d)))
+        target = rng.permutation(n)
+        target[rng.random(n) < 1 / 3] = -1
+        maps.append((lambda raveled, target=target: target[raveled], n))
+
+    def remapped(x):
+        return remap_faces(BoxOperators.build(whole, x, areas, "roma3", layout="owned", spreading=False), maps)
+
+    ops, x = remapped(points), points
+    for _ in range(3):
+        x = _coupling_iterate(rng, x, whole.h)
+        ops = ops.moved(x)
+        _same_operators(ops, remapped(x))
+
+
+def test_without_a_pattern_moved_declines(rng):
+    """A periodic axis narrower than the kernel sums duplicate entries, and the box layout of a box that
+    shares faces keeps S wider than J^T: no pattern, `moved` declines."""
+    box = StaggeredBox.uniform([0, 0, 0], [1.0, 1.0, 0.2], [10, 10, 2], (False, False, True))
+    ops = BoxOperators.build(box, rng.uniform([0.3, 0.3, 0], [0.7, 0.7, 0.2], size=(20, 3)), np.ones(20), "roma3")
+    assert ops.pattern is None and ops.moved(ops.positions + 1e-9) is None
+    whole = StaggeredBox.uniform([0, 0, 0], [1.2, 1.0, 0.6], [12, 10, 6])
+    part = StaggeredBox(whole.x0, whole.dx, [0, 4, 0], [6, 9, 5], whole.cells, whole.periodic)
+    ops = BoxOperators.build(part, rng.uniform([0.2, 0.2, 0.2], [1.0, 0.8, 0.4], size=(20, 3)), np.ones(20))
+    assert ops.pattern is None
