@@ -103,7 +103,7 @@ def child(args) -> None:
         loads = np.zeros((n_nodes, 6))
         for _ in range(args.iterations):
             kin = structure.solve(loads)
-            before = dict(s.timers), dict(clock.seconds), _helmholtz_seconds(s), fluid.body.operator_builds
+            before = dict(s.timers), dict(clock.seconds), _helmholtz_seconds(s), fluid.body.operator_assemblies
             if timed and profiler is None and args.profile and comm.rank == 0:
                 import cProfile
                 profiler = cProfile.Profile()
@@ -118,7 +118,7 @@ def child(args) -> None:
             loads = loads + RELAXATION * (new - loads)
             if not timed:
                 continue
-            timers, seconds, helm0, builds0 = before
+            timers, seconds, helm0, assemblies0 = before
             dts = {k: s.timers[k] - timers[k] for k in s.timers}
             dclk = {k: clock.seconds.get(k, 0.0) - seconds.get(k, 0.0) for k in ("move", "loads")}
             helm = sum(v - helm0.get(i, 0.0) for i, v in _helmholtz_seconds(s).items())
@@ -131,7 +131,7 @@ def child(args) -> None:
             info = s.last_info
             pressure_its.append(info["pressure_iterations"])
             velocity_its.append(sum(info["velocity_iterations"]))
-            builds.append(fluid.body.operator_builds - builds0)
+            builds.append(fluid.body.operator_assemblies - assemblies0)
         fluid.commit()
         structure.commit()
     if args.save:             # this rank's final state and the last loads, to compare two versions
@@ -156,7 +156,7 @@ def child(args) -> None:
                "cpu_s_per_rank": cpu_per_rank, "ratio_to_target": worst["wall"] / TARGET_S,
                "pressure_iterations_mean": float(np.mean(pressure_its)),
                "velocity_iterations_mean": float(np.mean(velocity_its)),
-               "operator_builds_per_iteration": float(np.mean(builds)),
+               "operator_assemblies_per_iteration": float(np.mean(builds)),
                "load_average": os.getloadavg()}
         print(json.dumps(out), flush=True)
 
@@ -210,7 +210,7 @@ def main(argv=None):
     print(f"  {'total':18s} {w['wall']:7.3f} s  (target {TARGET_S} s: ratio {res['ratio_to_target']:.2f}); "
           f"CPU per rank {', '.join(f'{c:.3f}' for c in res['cpu_s_per_rank'])} s")
     print(f"  of the immersed boundary: move {w['ib_move']:.3f} s, loads {w['ib_loads']:.3f} s; "
-          f"operator builds per iteration {res['operator_builds_per_iteration']:.2f}")
+          f"full operator assemblies per iteration {res['operator_assemblies_per_iteration']:.2f}")
     print(f"  pressure iterations {res['pressure_iterations_mean']:.1f}, velocity iterations (3 components) "
           f"{res['velocity_iterations_mean']:.1f}; load average {res['load_average_before'][0]:.2f} before, "
           f"{res['load_average'][0]:.2f} after")
