@@ -13,10 +13,11 @@ move by less from one iteration to the next as in a converging coupled step. The
 (default 2: the SBDF1 start and the first SBDF2 step, each building its Helmholtz operators) are not timed.
 
 Phases per coupling iteration (mean over the timed iterations, the slowest rank's figure):
-  pressure solve    KSPSolve of the composite Poisson problem (solver.timers["pressure_solve"])
+  pressure solve    KSPSolves of the composite Poisson problem: the projection's, and those of the IB
+                    projection (fluid.immersed_boundary.forcing: projection) inside the forcing hook
   velocity solves   KSPSolves of the three Helmholtz operators (the predictor's, and the IB's with
                     viscous_forcing implicit)
-  immersed boundary body.move (points, J/S builds), the direct forcing without its Helmholtz solves, loads
+  immersed boundary body.move (points, J/S updates), the forcing hook without its KSP solves, loads
   advection         explicit fluxes (solver.timers["advection"]: explicit state, CFL, fluxes)
   glue              everything else of the iteration (restore, right-hand sides, projection mat-vecs, ...)
 The target is 0.6 s per iteration on 2 ranks (issue 13). CPU time per rank is printed next to the wall
@@ -69,6 +70,11 @@ def _helmholtz_seconds(solver) -> dict:
     return {id(ks): ks.time_s for solvers in solver._helmholtz.values() for ks in solvers}
 
 
+def _assemblies(body) -> int:
+    """Full J/S assemblies so far (a version without row updates counts every build as one)."""
+    return getattr(body, "operator_assemblies", body.operator_builds)
+
+
 def child(args) -> None:
     from mpi4py import MPI
     import numpy as np
@@ -103,7 +109,9 @@ def child(args) -> None:
         loads = np.zeros((n_nodes, 6))
         for _ in range(args.iterations):
             kin = structure.solve(loads)
-            before = dict(s.timers), dict(clock.seconds), _helmholtz_seconds(s), fluid.body.operator_assemblies
+            pressure_ksp = s.discretisation.pressure_ksp
+            before = (dict(s.timers), dict(clock.seconds), _helmholtz_seconds(s), _assemblies(fluid.body),
+                      pressure_ksp.time_s)
             if timed and profiler is None and args.profile and comm.rank == 0:
                 import cProfile
                 profiler = cProfile.Profile()
@@ -118,12 +126,16 @@ def child(args) -> None:
             loads = loads + RELAXATION * (new - loads)
             if not timed:
                 continue
-            timers, seconds, helm0, assemblies0 = before
+            timers, seconds, helm0, assemblies0, pressure0 = before
             dts = {k: s.timers[k] - timers[k] for k in s.timers}
             dclk = {k: clock.seconds.get(k, 0.0) - seconds.get(k, 0.0) for k in ("move", "loads")}
             helm = sum(v - helm0.get(i, 0.0) for i, v in _helmholtz_seconds(s).items())
-            ib = dclk["move"] + dclk["loads"] + dts["forcing"] - (helm - dts["velocity_solve"])
-            row = {"pressure_solve": dts["pressure_solve"], "velocity_solves": helm, "immersed_boundary": ib,
+            pressure = pressure_ksp.time_s - pressure0
+            # the forcing hook's own solves (the IB projection: pressure and Helmholtz) are counted there
+            ib = (dclk["move"] + dclk["loads"] + dts["forcing"] - (helm - dts["velocity_solve"])
+                  - (pressure - dts["pressure_solve"]))
+            row = {"pressure_solve": pressure, "velocity_solves": helm, "immersed_boundary": ib,
+                   "ib_pressure_solves": pressure - dts["pressure_solve"],
                    "advection": dts["advection"], "wall": wall, "cpu": cpu,
                    "ib_move": dclk["move"], "ib_loads": dclk["loads"]}
             row["glue"] = wall - sum(row[k] for k in PHASES[:-1])
@@ -131,7 +143,7 @@ def child(args) -> None:
             info = s.last_info
             pressure_its.append(info["pressure_iterations"])
             velocity_its.append(sum(info["velocity_iterations"]))
-            builds.append(fluid.body.operator_assemblies - assemblies0)
+            builds.append(_assemblies(fluid.body) - assemblies0)
         fluid.commit()
         structure.commit()
     if args.save:             # this rank's final state and the last loads, to compare two versions
@@ -181,7 +193,8 @@ def main(argv=None):
     cmd = ["mpiexec", "--oversubscribe", "-n", str(args.ranks)]
     if os.geteuid() == 0:
         cmd.insert(1, "--allow-run-as-root")
-    cmd += [sys.executable, __file__, "--child", "--steps", str(args.steps), "--warmup", str(args.warmup), "--iterations", str(args.iterations)]
+    cmd += [sys.executable, __file__, "--child", "--steps", str(args.steps), "--warmup", str(args.warmup),
+            "--iterations", str(args.iterations)]
     for s in args.set:
         cmd += ["--set", s]
     if args.profile:
@@ -209,7 +222,8 @@ def main(argv=None):
         print(f"  {k:18s} {w[k]:7.3f} s  {w[k] / w['wall']:5.1%}")
     print(f"  {'total':18s} {w['wall']:7.3f} s  (target {TARGET_S} s: ratio {res['ratio_to_target']:.2f}); "
           f"CPU per rank {', '.join(f'{c:.3f}' for c in res['cpu_s_per_rank'])} s")
-    print(f"  of the immersed boundary: move {w['ib_move']:.3f} s, loads {w['ib_loads']:.3f} s; "
+    print(f"  of the pressure solves: {w['ib_pressure_solves']:.3f} s in the IB forcing hook; "
+          f"of the immersed boundary: move {w['ib_move']:.3f} s, loads {w['ib_loads']:.3f} s; "
           f"full operator assemblies per iteration {res['operator_assemblies_per_iteration']:.2f}")
     print(f"  pressure iterations {res['pressure_iterations_mean']:.1f}, velocity iterations (3 components) "
           f"{res['velocity_iterations_mean']:.1f}; load average {res['load_average_before'][0]:.2f} before, "
