@@ -242,7 +242,8 @@ class StencilPattern:
     face_maps: tuple | None = None
 
 
-#: above this fraction of points whose stencil moved, `moved` declines (a full build is as cheap)
+#: above this fraction of points whose stencil moved, `moved` declines and the caller builds anew (a large
+#: displacement: a coupling iteration moves the points by far less than h); not tuned
 _MAX_MOVED_STENCILS = 0.2
 
 

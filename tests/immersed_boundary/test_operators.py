@@ -194,7 +194,7 @@ def _coupling_iterate(rng, points, h):
 def test_moved_points_give_the_operators_of_a_fresh_build(periodic, rng):
     """`moved` refills the weights of the points that stayed within their stencils and assembles the rows
     of the others anew: exactly what `build` gives, whatever the history; when most stencils moved it
-    declines (a full build is as cheap)."""
+    declines."""
     cells = np.array([12, 10, 6])
     whole = StaggeredBox.uniform([0, 0, 0], [1.2, 1.0, 0.6], cells, periodic)
     part = StaggeredBox(whole.x0, whole.dx, [0, 4, 0], [6, 9, 5], cells, periodic)   # a rank's slab
