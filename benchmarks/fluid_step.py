@@ -17,7 +17,6 @@ Peer: AMReX incflo 8.0 us per cell per step on 1 core for 64^3 (3.7 us on 2 rank
 from __future__ import annotations
 
 import argparse
-import glob
 import json
 import os
 import subprocess
@@ -25,12 +24,12 @@ import sys
 import time
 from pathlib import Path
 
-os.environ.setdefault("OMP_NUM_THREADS", "1")
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-if "PETSC_DIR" not in os.environ and glob.glob("/usr/lib/petscdir/petsc3.*/*-real"):
-    os.environ["PETSC_DIR"] = sorted(glob.glob("/usr/lib/petscdir/petsc3.*/*-real"))[0]
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
+from bench_environment import prepare  # noqa: E402
+
+prepare()
 
 PEER_US = {1: 8.0, 2: 3.7}     # AMReX incflo, 64^3, us per cell per step (docs/design.md §7)
 

@@ -27,7 +27,6 @@ time: on the shared machine a wall time well above it means the ranks waited for
 from __future__ import annotations
 
 import argparse
-import glob
 import json
 import os
 import subprocess
@@ -35,12 +34,12 @@ import sys
 import time
 from pathlib import Path
 
-os.environ.setdefault("OMP_NUM_THREADS", "1")
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-if "PETSC_DIR" not in os.environ and glob.glob("/usr/lib/petscdir/petsc3.*/*-real"):
-    os.environ["PETSC_DIR"] = sorted(glob.glob("/usr/lib/petscdir/petsc3.*/*-real"))[0]
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
+from bench_environment import prepare  # noqa: E402
+
+prepare()
 
 CASE = ROOT / "cases" / "spool_pluck_navier_stokes.yaml"
 TARGET_S = 0.6           # fluid wall time per coupling iteration, 2 ranks (issue 13)
