@@ -244,6 +244,7 @@ class ConstrainedProjection:
             return float(np.sum(w * a * b))
 
         z, residual = z.copy(), residual.copy()
+        scale = np.sqrt(max(float(np.sum(w)) * (1 if self.normals is not None else 3), 1e-300))   # RMS <-> L2
         its = 0
         while True:
             r = patches.mean(residual)
@@ -275,8 +276,7 @@ class ConstrainedProjection:
                 g[k], g[k + 1] = c * g[k], -s_ * g[k]
                 its += 1
                 k += 1
-                total = float(np.sum(w)) * (1 if self.normals is not None else 3)
-                if abs(g[k]) / np.sqrt(max(total, 1e-300)) <= tolerance or b == 0.0:
+                if abs(g[k]) / scale <= tolerance or b == 0.0:
                     break
                 basis.append(q / b)
             y = np.linalg.solve(np.triu(hessenberg[:k, :k]), g[:k]) if k else np.zeros(0)

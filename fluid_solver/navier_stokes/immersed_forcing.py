@@ -29,19 +29,24 @@ log = logging.getLogger(__name__)
 
 VISCOUS_FORCING = ("explicit", "implicit")
 FORCING_METHODS = ("projection", "direct")
+#: the IB projection's tolerance outside an implicit coupling. In one, the participant takes 1e-2 x the
+#: coupling's load limit: the fluid's response jumps by ~the tolerance where the Krylov count changes, and
+#: with 1e-3 against a force limit of 1e-4 Aitken stalled on the still-water cantilever (docs/fsi.md)
+PROJECTION_RTOL = 1.0e-3
 #: nu / (a0 h^2) below which the IB projection leaves the viscous operator out of the force's field
 DIFFUSION_NUMBER_NEGLIGIBLE = 1.0e-4
 
 
 class ImmersedForcing:
-    """method: "projection" | "direct"; viscous_forcing ("direct" only): "explicit" (the forcing acts on u*
-    after the viscous solve) or "implicit" (each forcing iteration's velocity increment is diffused by the
-    predictor's own Helmholtz operator); force_spacing [m], rtol, max_iterations ("projection" only): the
-    force patches' side, the constraint's tolerance relative to the points' velocity scale and the CG
-    iterations per step (force_spacing None: 1.5 h of the body's box)."""
+    """method: "projection" | "direct"; viscous_forcing: "explicit" (the force's velocity change is added to
+    u* after the viscous solve) or "implicit" (it goes through the predictor's own Helmholtz operator: H^-1
+    in the projection's field, each forcing iteration's increment with "direct"); the case default is
+    "implicit", this constructor's "explicit"; force_spacing [m], rtol, max_iterations ("projection" only):
+    the force patches' side, the constraint's tolerance relative to the points' velocity scale and the
+    Krylov iterations per step (force_spacing None: 1.5 h of the body's box)."""
 
     def __init__(self, body, viscous_forcing: str = "explicit", method: str = "projection",
-                 force_spacing: float | None = None, rtol: float = 1.0e-3, max_iterations: int = 200):
+                 force_spacing: float | None = None, rtol: float = PROJECTION_RTOL, max_iterations: int = 200):
         if viscous_forcing not in VISCOUS_FORCING:
             raise ValueError(f"viscous_forcing must be one of {VISCOUS_FORCING}, not {viscous_forcing!r}")
         if method not in FORCING_METHODS:

@@ -36,10 +36,6 @@ from coupler.solver_api import (KINEMATICS_FIELDS, LOADS_WIDTH, AddedMassUnsuppo
                                 InterfaceDescription, SolverContext)
 
 log = logging.getLogger(__name__)
-#: the IB projection's tolerance outside an implicit coupling. In one, 1e-2 x the coupling's load limit: the
-#: fluid's response jumps by ~the tolerance where the Krylov count changes, and with 1e-3 against a force
-#: limit of 1e-4 Aitken stalled on the still-water cantilever (docs/fsi.md)
-PROJECTION_RTOL = 1.0e-3
 
 
 class NavierStokesParticipant(FluidSolver):
@@ -91,7 +87,7 @@ class NavierStokesParticipant(FluidSolver):
 
     def _add_body(self, interface: InterfaceDescription, kinematics: np.ndarray) -> None:
         from ..immersed_boundary.case_setup import body_for_case, finest_spacing, immersed_boundary_config
-        from .immersed_forcing import ImmersedForcing
+        from .immersed_forcing import PROJECTION_RTOL, ImmersedForcing
 
         s = self.solver
         grid = s.discretisation
