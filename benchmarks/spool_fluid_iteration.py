@@ -80,14 +80,16 @@ def child(args) -> None:
 
     from coupler.case import load_case
     from coupler.solver_api import SolverContext
-    from fluid_solver.navier_stokes.participant import NavierStokesParticipant
+    from fluid_solver.navier_stokes.participant import NavierStokesParticipant, implicit_load_tolerance
     from structure_solver.timoshenko.participant import build as build_structure
 
     comm = MPI.COMM_WORLD
     case = load_case(CASE, list(args.set))
     t0 = time.perf_counter()
     structure = build_structure(SolverContext(case.data, case.dir, None))
-    fluid = NavierStokesParticipant(case["fluid"], comm=comm, case_dir=case.dir)
+    # the coupled run's IB projection tolerance: 1e-2 x the case's tightest relative load limit
+    fluid = NavierStokesParticipant(case["fluid"], comm=comm, case_dir=case.dir,
+                                    coupling_rtol=implicit_load_tolerance(case.data))
     fluid.initialize(structure.interface(), structure.initial_kinematics())
     comm.Barrier()
     setup = time.perf_counter() - t0
@@ -100,6 +102,7 @@ def child(args) -> None:
     profiler = None
     rows = []
     pressure_its, velocity_its, builds = [], [], []
+    krylov_its, ib_solves, ib_pressure_its = [], [], []
     for step in range(args.warmup + args.steps):
         timed = step >= args.warmup
         t = step * dt
@@ -111,6 +114,8 @@ def child(args) -> None:
             pressure_ksp = s.discretisation.pressure_ksp
             before = (dict(s.timers), dict(clock.seconds), _helmholtz_seconds(s), _assemblies(fluid.body),
                       pressure_ksp.time_s)
+            projection = fluid.forcing._projection
+            solves0 = (projection.solves, projection.pressure_iterations) if projection is not None else (0, 0)
             if timed and profiler is None and args.profile and comm.rank == 0:
                 import cProfile
                 profiler = cProfile.Profile()
@@ -143,6 +148,11 @@ def child(args) -> None:
             pressure_its.append(info["pressure_iterations"])
             velocity_its.append(sum(info["velocity_iterations"]))
             builds.append(_assemblies(fluid.body) - assemblies0)
+            projection = fluid.forcing._projection
+            if fluid.forcing.method == "projection" and projection is not None:
+                krylov_its.append(fluid.forcing.last_iterations)
+                ib_solves.append(projection.solves - solves0[0])
+                ib_pressure_its.append(projection.pressure_iterations - solves0[1])
         fluid.commit()
         structure.commit()
     if args.save:             # this rank's final state and the last loads, to compare two versions
@@ -168,6 +178,8 @@ def child(args) -> None:
                "pressure_iterations_mean": float(np.mean(pressure_its)),
                "velocity_iterations_mean": float(np.mean(velocity_its)),
                "operator_assemblies_per_iteration": float(np.mean(builds)),
+               "ib_krylov_iterations": krylov_its, "ib_pressure_solves": ib_solves,
+               "ib_pressure_iterations_per_solve": (float(np.sum(ib_pressure_its) / max(np.sum(ib_solves), 1))),
                "load_average": os.getloadavg()}
         print(json.dumps(out), flush=True)
 
@@ -227,6 +239,9 @@ def main(argv=None):
     print(f"  pressure iterations {res['pressure_iterations_mean']:.1f}, velocity iterations (3 components) "
           f"{res['velocity_iterations_mean']:.1f}; load average {res['load_average_before'][0]:.2f} before, "
           f"{res['load_average'][0]:.2f} after")
+    if res["ib_krylov_iterations"]:
+        print(f"  IB projection: Krylov iterations per coupling iteration {res['ib_krylov_iterations']}, pressure "
+              f"solves {res['ib_pressure_solves']} at {res['ib_pressure_iterations_per_solve']:.1f} iterations each")
 
 
 if __name__ == "__main__":

@@ -32,8 +32,12 @@ IMMERSED_BOUNDARY_PROPERTIES = {
                                        "force/moment limit (the fluid's response must be smooth at the "
                                        "coupling's tolerance, docs/fsi.md)"},
     "projection_max_iterations": {"type": "integer", "minimum": 1, "default": 200,
-                                  "description": "forcing projection: CG iterations per step (one pressure "
-                                                 "solve each)"},
+                                  "description": "forcing projection: Krylov iterations per step (one "
+                                                 "pressure solve each)"},
+    "projection_deflation": {"type": "boolean", "default": True,
+                             "description": "forcing projection on a refined grid (GMRES): deflate the "
+                                            "breathing modes, one per beam node (one pressure solve each "
+                                            "per grid; the spool: 28 instead of 106 iterations, docs/fsi.md)"},
     "forcing_iterations": {"type": "integer", "minimum": 1, "default": 3,
                            "description": "forcing direct: multi-direct-forcing iterations per time step"},
     "kernel": {"enum": ["roma3", "peskin4"], "default": "roma3", "description": "regularised delta"},

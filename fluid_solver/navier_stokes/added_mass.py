@@ -53,6 +53,13 @@ class ImpulsiveAddedMass:
         self.rtol, self.max_iterations = float(rtol), int(max_iterations)
         self.projection = ConstrainedProjection(solver, body, force_spacing, rtol)
         self.patches = self.projection.patches
+        if not self.patches.identity and self.projection.solve == self.projection.gmres:
+            # GMRES (refined grid): deflate the breathing modes (ib_deflation.py), one pressure solve per
+            # beam node once, against tens of iterations saved per right-hand side
+            from .ib_deflation import BreathingDeflation, node_shape_functions, rest_normals
+
+            self.projection.deflation = BreathingDeflation.build(
+                self.projection, node_shape_functions(body.interface_map), rest_normals(body.interface_map))
         self.iterations: list[int] = []
         self.wall_time_s = 0.0
 

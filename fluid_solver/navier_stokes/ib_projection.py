@@ -96,6 +96,7 @@ class ConstrainedProjection:
         self._frozen = [np.asarray(self.grid.dir_mask[d], dtype=bool).ravel() for d in range(3)]
         self.solves = 0
         self.pressure_iterations = 0
+        self.deflation = None                  # GMRES's preconditioner (ib_deflation.BreathingDeflation)
         # CG where the Schur complement is symmetric (uniform grid), GMRES where it is not (composite grid)
         self.solve = self.conjugate_gradients if getattr(self.grid, "symmetric_projection", True) else self.gmres
         self.refresh()
@@ -135,8 +136,9 @@ class ConstrainedProjection:
         return out
 
     def interpolate(self, vecs) -> np.ndarray:
-        """C J of three PETSc Vecs of face velocities (all ranks get the sum over the fluid ranks)."""
-        faces = [vecs[d].getArray(readonly=True) for d in range(3)]
+        """C J of three PETSc Vecs (or flat arrays) of face velocities on the owned faces (all ranks get the
+        sum over the fluid ranks)."""
+        faces = [v if isinstance(v, np.ndarray) else v.getArray(readonly=True) for v in vecs]
         velocity = self.body.operators.interpolate(faces)
         comm = self.body.comm
         if comm is not None and comm.Get_size() > 1:
@@ -145,9 +147,12 @@ class ConstrainedProjection:
             comm.Allreduce(MPI.IN_PLACE, velocity, op=MPI.SUM)
         return self.constrain(velocity)
 
-    def project(self, vecs) -> None:
-        """vecs <- P vecs: one pressure solve at PRESSURE_RTOL_FACTOR rtol (the time step's 1e-10 is for
-        the divergence over thousands of steps; measured on the cylinder's added mass: C_a changes by 1e-8)."""
+    def project(self, vecs, inner_rtol: float | None = None) -> None:
+        """vecs <- P vecs: one pressure solve at relative tolerance inner_rtol (default PRESSURE_RTOL_FACTOR
+        rtol; the time step's 1e-10 is for the divergence over thousands of steps; measured on the
+        cylinder's added mass: C_a changes by 1e-8)."""
+        if inner_rtol is None:
+            inner_rtol = PRESSURE_RTOL_FACTOR * self.rtol
         grid = self.grid
         self._rhs.set(0.0)
         for d in range(3):
@@ -156,7 +161,7 @@ class ConstrainedProjection:
         self._phi.set(0.0)
         ksp = grid.pressure_ksp.ksp
         saved = ksp.getTolerances()
-        ksp.setTolerances(rtol=PRESSURE_RTOL_FACTOR * self.rtol)
+        ksp.setTolerances(rtol=inner_rtol)
         try:
             grid.pressure_ksp.solve(self._rhs, self._phi)
         finally:
@@ -182,17 +187,33 @@ class ConstrainedProjection:
             out.append(self._vec[d].getArray(readonly=True).copy())
         return out
 
-    def apply(self, x: np.ndarray, base=None, diffusion=None) -> np.ndarray:
+    def apply(self, x: np.ndarray, base=None, diffusion=None, inner_rtol: float | None = None) -> np.ndarray:
         """C J P (base + S C^T x) for point unknowns x (base: three Vecs, default 0); with `diffusion`
-        (see `correction`) C J P (base + H^-1 S C^T x)."""
+        (see `correction`) C J P (base + H^-1 S C^T x); inner_rtol: the pressure solve's (see `project`)."""
         change = self.correction(x, diffusion)
         for d in range(3):
             if base is None:
                 self._vec[d].setArray(change[d])
             else:
                 self._vec[d].setArray(base[d].getArray(readonly=True) + change[d])
-        self.project(self._vec)
+        self.project(self._vec, inner_rtol)
         return self.interpolate(self._vec)
+
+    def inner_rtol(self, tolerance: float, residual_norm: float) -> float:
+        """The pressure solve's relative tolerance for the Krylov iteration whose residual's weighted RMS is
+        `residual_norm` [m/s], for a solve to `tolerance` [m/s]: PRESSURE_RTOL_FACTOR tolerance /
+        residual_norm, at most PRESSURE_RTOL_FACTOR. An error e in applying A to a basis vector changes the
+        solution by about e times that vector's coefficient, which shrinks with the residual, so the inner
+        solves may loosen as the outer one converges (inexact Krylov: Bouras & Fraysse 2005, Simoncini &
+        Szyld 2003). From a cold start (residual ~ the velocity scale) this is PRESSURE_RTOL_FACTOR rtol; a
+        warm start from a close solution begins looser."""
+        return PRESSURE_RTOL_FACTOR * min(1.0, tolerance / max(residual_norm, 1e-300))
+
+    def preconditioner(self):
+        """GMRES's right preconditioner, patch values -> patch values: the deflation of the breathing
+        modes (ib_deflation.py) when one is set, else the identity. (CG takes none: the deflation is not
+        symmetric.)"""
+        return self.deflation if self.deflation is not None else (lambda values: values)
 
     # -- the Galerkin system on the patches -------------------------------------------------------------
     def patch_weights(self) -> np.ndarray:
@@ -215,8 +236,9 @@ class ConstrainedProjection:
         r = patches.mean(residual)
         p, rr = r.copy(), float(np.sum(w * r * r))
         its = 0
-        while self.norm(r) > tolerance and its < max_iterations:
-            q_points = self.apply(patches.to_points(p), diffusion=diffusion)
+        while (size := self.norm(r)) > tolerance and its < max_iterations:
+            q_points = self.apply(patches.to_points(p), diffusion=diffusion,
+                                  inner_rtol=self.inner_rtol(tolerance, size))
             q = patches.mean(q_points)
             curvature = float(np.sum(w * p * q))
             if curvature <= 0.0:         # p in the operator's null space (semi-definite): nothing more to gain
@@ -239,6 +261,7 @@ class ConstrainedProjection:
         adjoint across the coarse-fine interfaces): CG took 13-185 iterations per step there on the Stokes
         cylinder (docs/fsi.md)."""
         patches, w = self.patches, self.patch_weights()
+        precondition = self.preconditioner()               # right-preconditioned: the residual stays A's
 
         def dot(a, b):
             return float(np.sum(w * a * b))
@@ -258,7 +281,8 @@ class ConstrainedProjection:
             g[0] = beta
             k = 0
             while k < restart and its < max_iterations:
-                q_points = self.apply(patches.to_points(basis[k]), diffusion=diffusion)
+                q_points = self.apply(patches.to_points(precondition(basis[k])), diffusion=diffusion,
+                                      inner_rtol=self.inner_rtol(tolerance, abs(g[k]) / scale))
                 images.append(q_points)
                 q = patches.mean(q_points)
                 for i in range(k + 1):                     # modified Gram-Schmidt
@@ -281,7 +305,7 @@ class ConstrainedProjection:
                 basis.append(q / b)
             y = np.linalg.solve(np.triu(hessenberg[:k, :k]), g[:k]) if k else np.zeros(0)
             for j in range(k):
-                z += y[j] * basis[j]
+                z += y[j] * precondition(basis[j])
                 residual -= y[j] * images[j]
 
     def destroy(self) -> None:

@@ -43,10 +43,12 @@ class ImmersedForcing:
     in the projection's field, each forcing iteration's increment with "direct"); the case default is
     "implicit", this constructor's "explicit"; force_spacing [m], rtol, max_iterations ("projection" only):
     the force patches' side, the constraint's tolerance relative to the points' velocity scale and the
-    Krylov iterations per step (force_spacing None: 1.5 h of the body's box)."""
+    Krylov iterations per step (force_spacing None: 1.5 h of the body's box); deflation: GMRES (a refined
+    grid) deflates the body's breathing modes (ib_deflation.py)."""
 
     def __init__(self, body, viscous_forcing: str = "explicit", method: str = "projection",
-                 force_spacing: float | None = None, rtol: float = PROJECTION_RTOL, max_iterations: int = 200):
+                 force_spacing: float | None = None, rtol: float = PROJECTION_RTOL, max_iterations: int = 200,
+                 deflation: bool = True):
         if viscous_forcing not in VISCOUS_FORCING:
             raise ValueError(f"viscous_forcing must be one of {VISCOUS_FORCING}, not {viscous_forcing!r}")
         if method not in FORCING_METHODS:
@@ -60,12 +62,15 @@ class ImmersedForcing:
             raise ValueError("the IB projection needs force patches (force_spacing > 0): with one unknown per "
                              "point its Schur complement is singular (ib_projection.py)")
         self.force_spacing, self.rtol, self.max_iterations = float(force_spacing), float(rtol), int(max_iterations)
+        self.deflation = bool(deflation)
+        self._restored_deflation = None      # (T, lam) of a checkpoint, for the next projection made
         self._projection = None
         self._projection_grid = None
-        # F_L of the last call per step index (solver.steps at the call): a step warm-starts from the step
-        # before it (the one its coupling iterations all restart from), so a coupling iteration stays a
-        # pure function of the saved state and its input
+        # F_L of the last call per step index (solver.steps at the call): the step's last coupling iteration
+        # (see warm_start), and the step before it
         self.solutions: dict[int, np.ndarray] = {}
+        # the last try of a step: its key, u* and (after `step_taken`) the velocity it ended with
+        self._last_try: dict | None = None
         self.last_iterations = 0
         self.last_residual = 0.0
         self._warned = False
@@ -89,15 +94,49 @@ class ImmersedForcing:
             self._projection = ConstrainedProjection(solver, self.body, self.force_spacing, self.rtol,
                                                      reference_positions=rest)
             self._projection_grid = grid
+            self._projection.refresh()
+            if self.deflation and self._projection.solve == self._projection.gmres:
+                self._deflate(self._projection)
         self._projection.refresh()
         return self._projection
 
+    def _deflate(self, projection) -> None:
+        """Set the projection's breathing-mode deflation: made with its operator at the body's points now
+        (one pressure solve per beam node), or the checkpoint's T and lam after a restart."""
+        from .ib_deflation import BreathingDeflation, node_shape_functions, rest_normals
+
+        node_weights, normals = node_shape_functions(self.body.interface_map), rest_normals(self.body.interface_map)
+        restored, self._restored_deflation = self._restored_deflation, None
+        if restored is not None and restored[2] == self._projection_grid[1]:      # made on this very grid
+            projection.deflation = BreathingDeflation.restored(projection, node_weights, normals, *restored[:2])
+        else:
+            projection.deflation = BreathingDeflation.build(projection, node_weights, normals)
+
+    def deflation_state(self) -> tuple[np.ndarray, float] | None:
+        """(T, lam) of the current projection's deflation, for a checkpoint (None: no deflation)."""
+        projection = self._projection
+        if projection is None or projection.deflation is None:
+            return None
+        return projection.deflation.coarse, projection.deflation.reference
+
+    def restore_deflation(self, coarse: np.ndarray, reference: float, regrids: int) -> None:
+        """A checkpoint's deflation, restored after the solver's restart (its grid rebuilt, `regrids` its
+        regrid count then): the next projection made uses T and lam if no regrid came in between, so a
+        restarted run continues bit for bit."""
+        self._restored_deflation = (np.array(coarse, dtype=float), float(reference), int(regrids))
+
     def warm_start(self, steps: int) -> np.ndarray | None:
         """F_L [m/s^2] at the points (the constrained components) that a step taken from `steps` steps
-        done starts from: the solution of the step before it, if known. (Extrapolating the two steps before
-        it doubled the CG iterations on the Stokes cylinder, 7.1 -> 15.5 per step at 25 steps per period:
-        the weakly determined patch components differ from step to step and do not extrapolate.)"""
-        return self.solutions.get(steps - 1)
+        done starts from: the previous coupling iteration's of this step, else the step before it, if known.
+        A coupling iteration then depends on the one before it, by less than the projection's tolerance
+        (1e-2 of the coupling's load limit, participant.py): the points move little between iterations, so
+        the first residual is about C (U_k - U_k-1) and a few Krylov iterations remain (the seed spool:
+        docs/fsi.md). The first iteration of a step starts from the step before, so a restart from a
+        checkpoint continues bit for bit. (Extrapolating the two steps before it doubled the CG iterations
+        on the Stokes cylinder, 7.1 -> 15.5 per step at 25 steps per period: the weakly determined patch
+        components differ from step to step and do not extrapolate.)"""
+        same_step = self.solutions.get(steps)
+        return same_step if same_step is not None else self.solutions.get(steps - 1)
 
     def _project(self, solver, u_star, a0) -> None:
         projection = self.projection_for(solver)
@@ -115,7 +154,11 @@ class ImmersedForcing:
         diffusion = (solver.helmholtz_solvers(a0) if self.viscous_forcing == "implicit"
                      and solver.nu / (a0 * h * h) > DIFFUSION_NUMBER_NEGLIGIBLE else None)
         target = projection.constrain(self.body.velocities)
-        interpolated = projection.apply(patches.to_points(start), base=u_star, diffusion=diffusion)
+        attempt = (solver.steps, solver.t, a0, self._projection_grid, diffusion is None)
+        u_star_now = [u_star[d].getArray(readonly=True).copy() for d in range(3)]
+        interpolated = self._start_from_last_try(solver, projection, attempt, u_star_now)
+        if interpolated is None:
+            interpolated = projection.apply(patches.to_points(start), base=u_star, diffusion=diffusion)
         residual = target - interpolated                   # C U - C J P (u* + S C^T x0)
         scale = max(projection.norm(patches.mean(target)), projection.norm(patches.mean(interpolated)))
         z, its, residual = projection.solve(start, residual, self.rtol * scale, self.max_iterations,
@@ -135,10 +178,31 @@ class ImmersedForcing:
         force = a0 * projection.to_force(x)                   # F_L [m/s^2]
         self.solutions = {k: v for k, v in self.solutions.items() if k == solver.steps - 1}
         self.solutions[solver.steps] = a0 * x
+        self._last_try = {"attempt": attempt, "u_star": u_star_now, "velocity": None}
         slip = [float(np.max(np.abs(target - interpolated), initial=0.0)),
                 float(np.max(np.abs(residual), initial=0.0))]
         self.body.last_result = ForcingResult(None, [a0 * f.reshape(solver.discretisation.face_shape(d))
                                                      for d, f in enumerate(field)], force, slip)
+
+    def step_taken(self, solver) -> None:
+        """Tell the hook the step it forced is done (the caller, after solver.step): it keeps u^{n+1} for a
+        coupling iteration that takes the same step again (see _start_from_last_try)."""
+        last = self._last_try
+        if last is not None and last["attempt"][0] == solver.steps - 1:
+            last["velocity"] = [solver.u[d].getArray(readonly=True).copy() for d in range(3)]
+
+    def _start_from_last_try(self, solver, projection, attempt, u_star_now) -> np.ndarray | None:
+        """C J P (u* + S C^T x0) without a pressure solve, when this is the same step taken again (same
+        state, u* equal bit for bit) and x0 is the last try's solution (warm_start): the last try ended
+        with u^{n+1} = P (u* + S C^T x0) (the stepper's own projection), so C J u^{n+1} is it, with the
+        points' current C and J. It differs from the exact start by what the points' move since that try
+        changes S C^T x0: a start off by that, which vanishes as the coupling converges (then the points
+        stop moving). None: no such try (the first of a step, an inflow's entrance zone after the hook)."""
+        last = self._last_try
+        if (last is None or last["velocity"] is None or last["attempt"] != attempt or solver.inlet is not None
+                or not all(np.array_equal(a, b) for a, b in zip(last["u_star"], u_star_now))):
+            return None
+        return projection.interpolate(last["velocity"])
 
     # -- multi-direct forcing ---------------------------------------------------------------------------
     def _direct(self, solver, u_star, a0) -> None:

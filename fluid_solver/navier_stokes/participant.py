@@ -99,7 +99,8 @@ class NavierStokesParticipant(FluidSolver):
                                   layout="owned")
         self.forcing = ImmersedForcing(self.body, ib["viscous_forcing"], method=ib["forcing"],
                                        force_spacing=ib["operator_force_spacing"] * finest_spacing(self.config),
-                                       rtol=rtol, max_iterations=ib["projection_max_iterations"])
+                                       rtol=rtol, max_iterations=ib["projection_max_iterations"],
+                                       deflation=ib["projection_deflation"])
         s.body_forcing = self.forcing
         self._kin_now = np.array(kinematics, dtype=np.float64).reshape(-1, 12)
         self._follow_body(self._kin_now)            # a refined grid refines around it before the first step
@@ -176,6 +177,7 @@ class NavierStokesParticipant(FluidSolver):
         kin = np.array(kinematics, dtype=np.float64).reshape(-1, 12)
         self.body.move(kin)
         s.step(self.dt)
+        self.forcing.step_taken(s)
         self._stepped = True
         self._kin_trial = kin
         rates = s.last_coefficients.derivative(kin, self._kin_now, self._kin_prev)
@@ -281,6 +283,9 @@ class NavierStokesParticipant(FluidSolver):
             if warm is not None:
                 out["ib_projection_start"] = warm
             out["ib_projection_iterations"] = np.asarray(self._projection_iterations, dtype=float)
+            deflation = self.forcing.deflation_state()
+            if deflation is not None:
+                out["ib_deflation_coarse"], out["ib_deflation_reference"] = deflation[0], np.array(deflation[1])
         return out
 
     def restart(self, arrays: dict[str, np.ndarray]) -> None:
@@ -298,6 +303,9 @@ class NavierStokesParticipant(FluidSolver):
             if "ib_projection_start" in arrays:
                 self.forcing.solutions = {self.solver.steps - 1: np.array(arrays["ib_projection_start"])}
             self._projection_iterations = [int(i) for i in arrays.get("ib_projection_iterations", [])]
+            if "ib_deflation_coarse" in arrays:
+                self.forcing.restore_deflation(arrays["ib_deflation_coarse"], float(arrays["ib_deflation_reference"]),
+                                               self.solver.regrids)
 
     # -- fields: the grid fields and the Lagrangian points -----------------------------------------------
     def _write_fields(self) -> None:

@@ -98,6 +98,9 @@ class NavierStokesSolver:
         self.t = 0.0
         self.steps = 0
         self.last_coefficients = None   # the BDFCoefficients the last step used
+        # ((steps, t, dt), phi) of the last step's pressure solve: a coupling iteration takes the step again
+        # from the same state, and the previous try's phi is the better guess (see step)
+        self._pressure_guess = None
         self.last_info: dict = {}
         self.regrids = 0
         self.last_regrid: dict = {}
@@ -279,15 +282,23 @@ class NavierStokesSolver:
         for d in range(3):
             disc.D_proj[d].multAdd(self._ustar[d], self._rhs_p, self._rhs_p)
         self._rhs_p.scale(-a0)
-        if not incremental:
-            self.phi.copy(self.p)
         # warm start from the previous pressure (Chorin) or the previous increment (incremental), kept only
         # when its residual beats the zero guess: increments that decay (start-up, steady state) make the
         # previous one a bad guess. Measured: 8.5 -> 7.2 CG+MG iterations (Taylor-Green 64^2), 10 -> 9.2
-        # (cavity 32^2).
+        # (cavity 32^2). A step taken again from the same state (a coupling iteration) starts from the last
+        # try's solution instead: its right-hand side differs only by the change of the IB force. (Its result
+        # then depends on that try by less than the solve's tolerance; the first try of a step, the one a
+        # restart repeats, does not.)
+        attempt = (self.steps, self.t, dt)
+        guess = self._pressure_guess
+        if guess is not None and guess[0] == attempt and guess[1].size == self.phi.getLocalSize():
+            self.phi.setArray(guess[1])
+        elif not incremental:
+            self.phi.copy(self.p)
         ksp = disc.pressure_ksp
         t_solve = ksp.time_s
         its_p = ksp.solve(self._rhs_p, self.phi, warm_start="if_better")
+        self._pressure_guess = (attempt, self.phi.getArray(readonly=True).copy())
         self.timers["pressure_solve"] += ksp.time_s - t_solve
         for d in range(3):
             disc.G[d].mult(self.phi, self._tmp_f[d])

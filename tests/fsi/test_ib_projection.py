@@ -129,3 +129,4 @@ def test_the_step_responds_to_the_interface_velocity_with_the_added_mass_operato
         fluid.solve(rest)
         fluid.commit()
     assert ratios[0] == pytest.approx(1.0, abs=0.06) and ratios[1] == pytest.approx(1.0, abs=0.06), ratios
+

@@ -141,3 +141,33 @@ def test_sphere_has_the_potential_flow_added_mass(tmp_path, levels, bound):
     c_a = -loads[0, :, 0].sum() / (1000.0 * np.pi * D**3 / 6)
     assert c_a == pytest.approx(0.5, rel=bound), c_a
     assert abs(loads[0, :, 1].sum()) < 1e-3 * abs(loads[0, :, 0].sum())
+
+
+def test_breathing_deflation_keeps_the_answer_and_saves_gmres_iterations():
+    """One refined level (GMRES): the operator deflates one breathing pattern per beam node
+    (ib_deflation.py). Its basis is orthonormal in the patches' volume-weighted inner product, M^-1 is the
+    identity on the complement and lam T^-1 on the coarse space, and the x-translation loads are the
+    undeflated solve's to the operator's tolerance, in fewer iterations (measured: 6 against 10, loads within
+    9.5e-6 of the largest at rtol 1e-4; the seed spool: 28 against 106 GMRES iterations)."""
+    fluid, n, displaced = _operator(16, refined_overrides(16, levels=1))
+    a = _translations(n)[:1]
+    deflated = fluid.added_mass_loads(a)
+    operator = fluid._added_mass
+    deflation = operator.projection.deflation
+    assert deflation is not None
+    U, w = deflation.basis, deflation.weights
+    np.testing.assert_allclose(U.T @ (w[:, None] * U), np.eye(U.shape[1]), atol=1e-10)
+    rng = np.random.default_rng(3)
+    v = rng.standard_normal(w.size)
+    outside = v - U @ (U.T @ (w * v))
+    np.testing.assert_allclose(deflation(outside), outside, atol=1e-12 * np.abs(outside).max())
+    c = rng.standard_normal(U.shape[1])
+    expected = U @ (deflation.reference * np.linalg.solve(deflation.coarse, c))
+    np.testing.assert_allclose(deflation(U @ c), expected, atol=1e-10 * np.abs(expected).max())
+    its_deflated = operator.iterations[-1]
+    operator.projection.deflation = None
+    plain = operator.loads(a)
+    its_plain = operator.iterations[-1]
+    assert its_deflated < its_plain, (its_deflated, its_plain)
+    scale = np.abs(plain[0, :, 0]).max()
+    np.testing.assert_allclose(deflated, plain, rtol=0, atol=operator.rtol * scale)
