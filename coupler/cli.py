@@ -5,7 +5,7 @@
     fsi launch CASE [--set k=v]... [--output DIR] print the mpiexec and srun --multi-prog commands
     fsi modes CASE [--output DIR]                 eigen-analysis of the structure in vacuum
     fsi modes CASE --wet [--set k=v]... [--output DIR]   wet modes with the fluid's added-mass operator
-    fsi postprocess DIR [--compare DIR2]          FRF, identified frequencies and damping, plots
+    fsi postprocess DIR [--compare DIR2 ...]      FRF, identified frequencies and damping, plots
     fsi surface CASE -o FILE.stl                  the immersed surface generated from the structure
 
 Exit codes: 0 success, 2 invalid input (the message names file, line and key), 1 the run failed,
@@ -95,8 +95,10 @@ def build_parser() -> argparse.ArgumentParser:
                    "wet_modes.vtu, wet_modes.png)")
     p = sub.add_parser("postprocess", help="pluck-test analysis of a results folder")
     p.add_argument("results", help="results folder of a run")
-    p.add_argument("--compare", help="results folder of a second run (e.g. strip theory) for the table, or "
-                   "wet_modes.json (or its folder) of `fsi modes --wet` for the wet eigen-analysis column")
+    p.add_argument("--compare", action="append", default=[],
+                   help="results folder of a second run (e.g. strip theory) for the table, or wet_modes.json "
+                        "(or its folder) of `fsi modes --wet` for a wet eigen-analysis column group; repeat it "
+                        "for several (the seed's Table 3: DNV strip theory and Navier-Stokes wet modes)")
     p.add_argument("--band", type=_positive, metavar="HZ", help="analyse modes below this frequency only [Hz]")
     p.add_argument("--method", choices=["era", "lsce"], default="era",
                    help="candidate pole finder before the maximum-likelihood fit (default era)")
@@ -319,17 +321,25 @@ def cmd_postprocess(args) -> int:
         print(f"fsi: invalid input: {results}: no history.h5 here (not a results folder of `fsi run`)",
               file=sys.stderr)
         return EXIT_INPUT
-    compare, wet = getattr(args, "compare", None), None
-    if compare:
-        from postprocess.report import load_wet_modes
+    given = getattr(args, "compare", None) or []
+    given = [given] if isinstance(given, str) else list(given)
+    compare, wet = None, []
+    from postprocess.report import load_wet_modes
 
-        wet = load_wet_modes(compare)
-        if wet is not None:                      # --compare names wet modes: the wet eigen-analysis column
-            compare, wet = None, Path(compare)
-        elif not (Path(compare) / "history.h5").exists():
-            print(f"fsi: invalid input: --compare {compare}: neither a results folder (no history.h5 there) "
+    for item in given:
+        if load_wet_modes(item) is not None:     # wet modes: a wet eigen-analysis column group
+            wet.append(Path(item))
+        elif (Path(item) / "history.h5").exists():
+            if compare is not None:
+                print(f"fsi: invalid input: --compare {item}: a second results folder (only one run can be "
+                      f"compared; wet_modes.json may be given several times)", file=sys.stderr)
+                return EXIT_INPUT
+            compare = item
+        else:
+            print(f"fsi: invalid input: --compare {item}: neither a results folder (no history.h5 there) "
                   f"nor wet modes (no wet_modes.json)", file=sys.stderr)
             return EXIT_INPUT
+    wet = wet or None
     import postprocess
     from postprocess.records import NothingToAnalyse
 

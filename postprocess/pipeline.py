@@ -24,19 +24,23 @@ def run(results_dir, compare=None, method: str = "era", band_hz: float | None = 
     """Write frequencies.json, frequencies.md, frf.png and displacement.png into `results_dir`.
 
     compare: a second results folder whose frequencies fill the table's strip-theory column.
-    wet: wet_modes.json of `fsi modes --wet` (file or folder) for the wet eigen-analysis column; default:
-    the one in `results_dir`, if any.
+    wet: wet_modes.json of `fsi modes --wet` (file or folder) for the wet eigen-analysis column, or a list
+    of them (a column group each); default: the one in `results_dir`, if any.
     Returns the frequencies.json content plus "table" (text, for the CLI) and "files" (paths written).
     """
     folder = Path(results_dir)
     analysis = analyse(folder, method=method, band_hz=band_hz)
     cmp = compare_modes(compare)
-    wet_modes = load_wet_modes(wet if wet is not None else folder)
+    sources = wet if isinstance(wet, (list, tuple)) else [wet if wet is not None else folder]
+    wet_list = [w for w in (load_wet_modes(source) for source in sources) if w is not None]
+    wet_modes = wet_list[0] if len(wet_list) == 1 else (wet_list or None)
     doc = frequencies_document(analysis)
     if compare is not None:
         doc["compare"] = {"folder": str(compare), "frequencies_hz": [m["frequency_hz"] for m in cmp]}
-    if wet_modes is not None:
-        doc["wet_modes_hz"] = wet_modes["frequencies_hz"]
+    if wet_list:
+        doc["wet_modes_hz"] = wet_list[0]["frequencies_hz"]
+        doc["wet_modes"] = [{"fluid": w.get("fluid", {}).get("solver"), "frequencies_hz": w["frequencies_hz"]}
+                            for w in wet_list]
     files = {"frequencies.json": folder / "frequencies.json", "frequencies.md": folder / "frequencies.md",
              "frf.png": folder / "frf.png", "displacement.png": folder / "displacement.png"}
     files["frequencies.json"].write_text(json.dumps(doc, indent=2, ensure_ascii=False))

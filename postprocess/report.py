@@ -155,6 +155,19 @@ def wet_by_vacuum(wet: dict | None, vac: list) -> dict:
     return out
 
 
+def wet_label(wet: dict) -> str:
+    """The column name of a wet eigen-analysis: strip theory (DNV), or the fluid that gave the operator."""
+    solver = wet.get("fluid", {}).get("solver", "case")
+    return "strip theory (DNV)" if solver == "strip_theory" else f"wet eigen ({solver})"
+
+
+def as_wet_list(wet) -> list[dict]:
+    """None, one wet_modes.json content or a list of them -> a list."""
+    if not wet:
+        return []
+    return [wet] if isinstance(wet, dict) else [w for w in wet if w]
+
+
 def table_rows(analysis: Analysis, compare_modes=None, compare_label="strip theory", wet=None):
     """(header, rows): mode number, vacuum f, this run's f, ratio, damping, 1σ, confidence, compare f,
     compare ratio. Pairing (`pairing.py`): by frequency ratio and direction of motion; a vacuum run
@@ -168,9 +181,14 @@ def table_rows(analysis: Analysis, compare_modes=None, compare_label="strip theo
     header = ["mode", "vacuum f [Hz]", f"{label} f [Hz]", "ratio", "damping ζ [%]", "1σ f [Hz]", "confidence"]
     if compare_modes is not None:
         header += [f"{compare_label} f [Hz]", f"{compare_label} / this run"]
-    wet_rows = wet_by_vacuum(wet, vac)
-    if wet:
+    wets = as_wet_list(wet)
+    wet_rows = [wet_by_vacuum(w, vac) for w in wets]
+    if len(wets) == 1:                        # one wet eigen-analysis: the short headers
         header += ["wet eigen f [Hz]", "wet / vacuum", "this run / wet"]
+    else:                                     # several (Table 3: strip theory and Navier-Stokes): labelled
+        for w in wets:
+            label = wet_label(w)
+            header += [f"{label} f [Hz]", f"{label} / vacuum", f"this run / {label}"]
     ratios = [here[i] / vac[j][0] for i, j in to_vac.items()]
     typical = float(np.median(ratios)) if ratios else 1.0
     entries = [((vac[to_vac[i]][0] if i in to_vac else f / typical), i, to_vac.get(i)) for i, f in enumerate(here)]
@@ -194,8 +212,8 @@ def table_rows(analysis: Analysis, compare_modes=None, compare_label="strip theo
         if compare_modes is not None:
             f_cmp = cmp[to_cmp[i]]["frequency_hz"] if i is not None and i in to_cmp else None
             row += [_fmt(f_cmp, 4), _fmt(f_cmp / f_here if f_cmp and f_here else None, 3)]
-        if wet:
-            f_wet = wet_rows.get(j) if j is not None else None
+        for rows_of_wet in wet_rows:
+            f_wet = rows_of_wet.get(j) if j is not None else None
             text = "—" if not f_wet else " / ".join(_fmt(f, 4) for f in sorted(set(round(f, 4) for f in f_wet)))
             lowest = min(f_wet) if f_wet else None
             row += [text, _fmt(lowest / f_vac if lowest and f_vac else None, 3),
@@ -206,7 +224,8 @@ def table_rows(analysis: Analysis, compare_modes=None, compare_label="strip theo
 
 def frequency_table(analysis: Analysis, compare_modes=None, markdown=False, wet=None) -> str:
     """The seed-paper Table 3 layout as text (markdown=True: a GitHub markdown table); `wet`: the
-    wet_modes.json content of `fsi modes --wet` for the wet eigen-analysis column."""
+    wet_modes.json content of `fsi modes --wet` for the wet eigen-analysis column, or a list of them
+    (one column group each, e.g. DNV strip theory and the Navier-Stokes operator)."""
     header, rows = table_rows(analysis, compare_modes, wet=wet)
     notes = [f"case {analysis.record.case_name}: record {analysis.time_s[-1] - analysis.time_s[0] + analysis.dt_s:.2f} s, "
              f"FFT bin {1.0 / (analysis.time_s[-1] - analysis.time_s[0] + analysis.dt_s):.3f} Hz; "
@@ -216,9 +235,10 @@ def frequency_table(analysis: Analysis, compare_modes=None, markdown=False, wet=
              "×2 = repeated eigenvalue (one pole in any response)."]
     if not analysis.record.vacuum_modes:
         notes.append("No modes.json in the results folder: vacuum column empty.")
-    if wet:
-        notes.append(f"Wet eigen-analysis: `fsi modes --wet` with the {wet.get('fluid', {}).get('solver', 'case')} "
-                     "fluid's added-mass operator, paired through the vacuum mode each wet mode grew from.")
+    for w in as_wet_list(wet):
+        notes.append(f"Wet eigen-analysis ({wet_label(w)}): `fsi modes --wet` with the "
+                     f"{w.get('fluid', {}).get('solver', 'case')} fluid's added-mass operator, paired through the "
+                     "vacuum mode each wet mode grew from.")
     notes += [f"WARNING: {w}" for w in analysis.warnings + pairing_warnings(analysis)]
     if markdown:
         lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]

@@ -7,8 +7,10 @@
 # change between the run and its resumption, physics keys may not).
 #   1. vacuum modes of the structure                         fsi modes
 #   2. wet modes with DNV strip theory (C_a with the seabed) fsi modes --wet   (the strip-theory column)
+#      and with the Navier-Stokes added-mass operator         fsi modes --wet   (the wet eigen-analysis column)
 #   3. the Navier-Stokes pluck run                           fsi run [--restart]
-#   4. the table: vacuum | strip theory wet modes | Navier-Stokes pluck test   fsi postprocess --compare
+#   4. the table: vacuum | strip theory (DNV) | wet eigen (navier_stokes) | Navier-Stokes pluck test
+#                                                            fsi postprocess --compare A --compare B
 set -euo pipefail
 cd "$(dirname "$0")/.."
 FSI=.venv/bin/fsi
@@ -16,11 +18,16 @@ CASE=cases/spool_pluck_navier_stokes.yaml
 STRIP=cases/spool_pluck.yaml
 OUT=${SEED_OUTPUT:-results/seed}
 STRIP_OUT="$OUT-strip-theory"     # beside the run folder: `fsi run --force` empties the run folder
+WET_OUT="$OUT-wet-navier-stokes"
 DNV=(--set fluid.added_mass_coefficient=wall --set fluid.wall_height=0.0 --set fluid.wall_normal=y)
 
 if [ ! -f "$STRIP_OUT/wet_modes.json" ]; then
   echo "== 1-2/4 vacuum modes and DNV strip-theory wet modes: fsi modes $STRIP --wet"
   $FSI modes "$STRIP" --wet "${DNV[@]}" --output "$STRIP_OUT"
+fi
+if [ ! -f "$WET_OUT/wet_modes.json" ]; then
+  echo "== 2/4 wet modes with the Navier-Stokes added-mass operator (~6 min): fsi modes $CASE --wet"
+  $FSI modes "$CASE" --wet --output "$WET_OUT"
 fi
 
 status=$(python3 -c "import json,sys; print(json.load(open(sys.argv[1])).get('status', ''))" \
@@ -35,5 +42,5 @@ else
   $FSI run "$CASE" --output "$OUT" --force --set output.postprocess=false "$@"
 fi
 
-echo "== 4/4 frequency table: fsi postprocess $OUT --compare $STRIP_OUT/wet_modes.json"
-$FSI postprocess "$OUT" --compare "$STRIP_OUT/wet_modes.json"
+echo "== 4/4 frequency table: fsi postprocess $OUT --compare $STRIP_OUT/wet_modes.json --compare $WET_OUT/wet_modes.json"
+$FSI postprocess "$OUT" --compare "$STRIP_OUT/wet_modes.json" --compare "$WET_OUT/wet_modes.json"

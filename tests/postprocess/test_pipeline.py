@@ -189,3 +189,44 @@ def test_unresolved_close_vacuum_pair_is_warned(tmp_path):
     assert len(result["modes"]) == 2
     assert any("2.400 and 2.403 Hz" in w and "may not separate" in w for w in result["warnings"])
     assert "may not separate" in result["table"]
+
+
+def _wet_modes_file(folder, solver, ratio):
+    """A wet_modes.json of `fsi modes --wet` whose every mode is `ratio` x its vacuum mode."""
+    vacuum = VACUUM_MODES["frequencies_hz"]
+    doc = {"frequencies_hz": [ratio * f for f in vacuum], "vacuum_frequencies_hz": vacuum,
+           "modes": [{"frequency_hz": ratio * f, "vacuum_mode": k + 1} for k, f in enumerate(vacuum)],
+           "fluid": {"solver": solver}}
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "wet_modes.json").write_text(json.dumps(doc))
+    return folder
+
+
+def test_table_3_layout_with_strip_theory_and_navier_stokes_wet_modes(spool_folder, tmp_path):
+    # the seed's Table 3: vacuum | strip theory (DNV) | wet eigen-analysis | this run, two wet column groups
+    strip = _wet_modes_file(tmp_path / "strip", "strip_theory", 0.83)
+    ns = _wet_modes_file(tmp_path / "ns", "navier_stokes", 0.82)
+    out = run(spool_folder, wet=[strip, ns])
+    header = out["table"].splitlines()[0]
+    assert "strip theory (DNV) f [Hz]" in header and "wet eigen (navier_stokes) f [Hz]" in header
+    md = (spool_folder / "frequencies.md").read_text()
+    first = next(line for line in md.splitlines() if line.startswith("| 1 |"))
+    cells = [c.strip() for c in first.strip("|").split("|")]
+    names = [c.strip() for c in md.splitlines()[2].strip("|").split("|")]
+    assert float(cells[names.index("strip theory (DNV) f [Hz]")]) == pytest.approx(0.83 * 0.55, abs=1e-4)
+    assert float(cells[names.index("wet eigen (navier_stokes) / vacuum")]) == pytest.approx(0.82, abs=1e-3)
+    doc = json.loads((spool_folder / "frequencies.json").read_text())
+    assert [w["fluid"] for w in doc["wet_modes"]] == ["strip_theory", "navier_stokes"]
+
+
+def test_cli_takes_several_compare_arguments(spool_folder, tmp_path, capsys):
+    from coupler.cli import main
+
+    strip = _wet_modes_file(tmp_path / "strip", "strip_theory", 0.83)
+    ns = _wet_modes_file(tmp_path / "ns", "navier_stokes", 0.82)
+    assert main(["postprocess", str(spool_folder), "--compare", str(strip), "--compare", str(ns)]) == 0
+    printed = capsys.readouterr().out
+    assert "strip theory (DNV) / vacuum" in printed and "this run / wet eigen (navier_stokes)" in printed
+    # two run folders cannot both fill the one comparison column
+    assert main(["postprocess", str(spool_folder), "--compare", str(spool_folder),
+                 "--compare", str(spool_folder)]) == 2
