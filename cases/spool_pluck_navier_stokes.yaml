@@ -13,7 +13,9 @@
 # only (no_penetration, with Breugem's retraction), which reproduces the potential-flow added mass
 # (docs/immersed_boundary.md) but not the viscous damping. The figures above are of the first wave's direct
 # forcing and Aitken; since then the step holds the constraint (the IB projection, docs/fsi.md), which costs
-# more per coupling iteration and takes IQN-ILS with the added-mass Jacobian.
+# more per coupling iteration and takes IQN-ILS with the added-mass Jacobian. Measured with that (2 fluid
+# ranks, quiet machine): set-up with the Jacobian ~4 min, 4 coupling iterations per step, 16-18 s per step:
+# the 20 s run takes ~9.5 h (docs/fsi.md).
 case: spool_pluck_navier_stokes
 time: {dt: 0.01, end: 20.0}
 coupling:
