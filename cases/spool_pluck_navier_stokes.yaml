@@ -14,13 +14,14 @@
 # (docs/immersed_boundary.md) but not the viscous damping. The figures above are of the first wave's direct
 # forcing and Aitken; since then the step holds the constraint (the IB projection, docs/fsi.md), which costs
 # more per coupling iteration and takes IQN-ILS with the added-mass Jacobian. Measured with that (2 fluid
-# ranks, quiet machine): set-up with the Jacobian ~4 min, 4 coupling iterations per step, 16-18 s per step:
-# the 20 s run takes ~9.5 h (docs/fsi.md).
+# ranks, quiet machine): set-up with the Jacobian ~4 min; with the linear predictor 4 coupling iterations
+# per step at 16-18 s, with predictor: added_mass 3 per step (4 on the first three) at ~11 s: the 20 s run
+# takes ~6 h (docs/fsi.md).
 case: spool_pluck_navier_stokes
 time: {dt: 0.01, end: 20.0}
 coupling:
   scheme: implicit
-  predictor: linear
+  predictor: added_mass          # the linear extrapolation corrected with the added-mass model: 3 iterations per step, not 4
   max_iterations: 50
   on_max_iterations: abort
   # the fluid's added-mass operator as IQN-ILS's initial Jacobian (docs/design.md §6.4); Aitken took 7.7

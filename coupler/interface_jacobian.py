@@ -62,6 +62,11 @@ class InterfaceJacobian:
         return {"rank": int(keep.sum()), "basis": m, "largest_modal_added_mass": float(lam[np.argmax(np.abs(lam))]) if lam.size else 0.0,
                 "asymmetry": asymmetry}
 
+    def added_mass_loads(self, acceleration: np.ndarray) -> np.ndarray:
+        """-M^_a a: the model's load change (n, 6) for an interface acceleration change a (n, 6)."""
+        a = np.asarray(acceleration, dtype=float).reshape(-1)
+        return -(self.A @ (self.G_inv @ (self.A.T @ a))).reshape(self.n, LOADS_WIDTH)
+
     def response_loads(self) -> np.ndarray:
         """The m load cases (m, n, 6) whose structural response U the Jacobian needs: the columns of A."""
         return np.ascontiguousarray(self.A.T.reshape(-1, self.n, LOADS_WIDTH))

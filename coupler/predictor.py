@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-ORDERS = {"constant": 0, "linear": 1, "quadratic": 2}
+ORDERS = {"constant": 0, "linear": 1, "quadratic": 2, "added_mass": 1}   # added_mass: linear, then scheme.py
 
 
 class Predictor:

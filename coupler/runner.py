@@ -426,7 +426,8 @@ class Run:
     def scheme_state(self) -> dict:
         scheme = self.scheme
         return copy.deepcopy({"predictor": scheme.predictor, "acceleration": scheme.acceleration,
-                              "kinematics_last": scheme.kinematics_last, "loads_last": scheme.loads_last})
+                              "kinematics_last": scheme.kinematics_last, "loads_last": scheme.loads_last,
+                              "converged_history": scheme.converged_history})
 
     def write_checkpoint(self, step: int, scheme_state: dict, deadline: float | None = None) -> bool:
         """Every rank's state and the coupler's at `step`; False if a solver did not answer by `deadline`
@@ -477,6 +478,7 @@ class Run:
             solver.step = state["step"]
         scheme.predictor, scheme.acceleration = state["predictor"], state["acceleration"]
         scheme.kinematics_last, scheme.loads_last = state["kinematics_last"], state["loads_last"]
+        scheme.converged_history = state.get("converged_history", [])     # older checkpoints: none
         if "iterations_stats" in state:
             self.its_count, self.its_sum, self.its_max = state["iterations_stats"]
         else:                                   # checkpoints of earlier versions: the list itself

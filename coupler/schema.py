@@ -111,8 +111,12 @@ COUPLING = {
         "scheme": {"enum": ["implicit", "explicit"], "default": "implicit",
                    "description": "implicit: serial Dirichlet-Neumann iterated to convergence every step; "
                                   "explicit: one iteration per step"},
-        "predictor": {"enum": ["constant", "linear", "quadratic"], "default": "linear",
-                      "description": "extrapolation of the interface kinematics from the previous steps"},
+        "predictor": {"enum": ["constant", "linear", "quadratic", "added_mass"], "default": "linear",
+                      "description": "extrapolation of the interface kinematics from the previous steps; "
+                                     "added_mass: the linear one corrected by a Newton step of the interface "
+                                     "model loads = last loads - M_a (change of acceleration), with the "
+                                     "initial Jacobian's M_a and one structure solve (needs "
+                                     "acceleration.initial_jacobian; docs/design.md §6.4)"},
         "max_iterations": {"type": "integer", "minimum": 1, "maximum": 10000, "default": 50,
                            "description": "coupling iterations per step (implicit scheme)"},
         "min_iterations": {"type": "integer", "minimum": 1, "maximum": 10000, "default": 1,
@@ -223,6 +227,9 @@ def check_semantics(data: dict, error) -> None:
             raise error((role, "ranks"), f"this {role} solver runs on exactly 1 rank")
     if coupling["acceleration"].get("initial_jacobian", "none") != "none":
         check_added_mass_jacobian(data, error)
+    elif coupling["predictor"] == "added_mass":
+        raise error(("coupling", "predictor"), "added_mass corrects the prediction with the interface "
+                    "Jacobian: set coupling.acceleration: {method: iqn-ils, initial_jacobian: added_mass}")
     data["output"].setdefault("dir", f"results/{data.get('case', 'case')}")
 
 

@@ -56,6 +56,8 @@ class CouplingScheme:
         self.measures = [Measure.from_case(spec) for spec in coupling["convergence"]]
         self.acceleration = acceleration_methods.from_case(coupling["acceleration"])
         self.predictor = Predictor(coupling["predictor"])
+        self.wet_predictor = coupling["predictor"] == "added_mass"
+        self.converged_history: list[np.ndarray] = []      # the last three steps' kinematics, newest first
         self.log = log or (lambda line: None)
 
     def initialize(self, kinematics0: np.ndarray) -> None:
@@ -73,17 +75,15 @@ class CouplingScheme:
         jacobian = getattr(self.acceleration, "jacobian", None)
         if jacobian is not None:
             self.prepare_jacobian(jacobian, fluid, structure, dt, x)
+            if self.wet_predictor and len(self.converged_history) == 3:
+                self.set_kappa(jacobian, float(fluid.acceleration_per_velocity()))
+                x = self.added_mass_prediction(jacobian, structure, x, dt)
         loads_prev = self.loads_last
         omegas = []
         for k in range(1, self.max_iterations + 1):
             loads = np.asarray(fluid.solve(x), dtype=float)
             if jacobian is not None and k == 1:
-                kappa = float(fluid.acceleration_per_velocity())
-                if jacobian.kappa is not None and kappa != jacobian.kappa:
-                    # another time discretisation (BDF1 -> BDF2, a new dt): the reused secants describe
-                    # another Jacobian
-                    self.acceleration.forget_past()
-                jacobian.kappa = kappa
+                self.set_kappa(jacobian, float(fluid.acceleration_per_velocity()))
             x_tilde = np.asarray(structure.solve(loads), dtype=float)
             measures = evaluate_all(self.measures, loads, loads_prev, x_tilde, x)
             converged = self.explicit or (k >= self.min_iterations and all(m.holds for m in measures))
@@ -102,8 +102,33 @@ class CouplingScheme:
                   "on_max_iterations: accept)")
         self.acceleration.end_step()
         self.predictor.push(x_tilde)
+        self.converged_history = [x_tilde] + self.converged_history[:2]
         self.kinematics_last, self.loads_last = x_tilde, loads
         return StepResult(k, converged, measures, loads, x_tilde, omegas)
+
+    def set_kappa(self, jacobian, kappa: float) -> None:
+        """The step's da/dv [1/s] for the Jacobian."""
+        if jacobian.kappa is not None and kappa != jacobian.kappa:
+            # another time discretisation (BDF1 -> BDF2, a new dt): the reused secants describe another Jacobian
+            self.acceleration.forget_past()
+        jacobian.kappa = kappa
+
+    def added_mass_prediction(self, jacobian, structure, x: np.ndarray, dt: float) -> np.ndarray:
+        """`predictor: added_mass`: one Newton step from the extrapolated x on the interface model whose
+        loads are the last step's minus the added mass times the change of acceleration,
+        F(x) ~ F^n - M^_a (a(x) - a^n), with a from the BDF2 weights at constant dt (a0 = kappa, a1 = -4/3 a0,
+        a2 = 1/3 a0). Why: the load is dominated by the added mass times an acceleration that is a small
+        difference of velocities, so the extrapolated velocity misses the load by tens of per cent (the
+        seed spool: 57 % at the first try, docs/fsi.md); the model puts the wet dynamics into the first try.
+        Costs one structure solve; the fluid's memory (what the model leaves out) is for the iterations."""
+        velocity = lambda kin: np.asarray(kin, dtype=float)[:, VELOCITY_ROWS]     # noqa: E731
+        x_n, x_n1, x_n2 = self.converged_history
+        kappa = jacobian.kappa
+        change = kappa * ((velocity(x) - velocity(x_n)) - (4.0 / 3.0) * (velocity(x_n) - velocity(x_n1))
+                          + (1.0 / 3.0) * (velocity(x_n1) - velocity(x_n2)))
+        loads = self.loads_last + jacobian.added_mass_loads(change)
+        x_tilde = np.asarray(structure.solve(loads), dtype=float)
+        return x - jacobian.solve(x_tilde - x, dt)
 
     def prepare_jacobian(self, jacobian, fluid, structure, dt: float, x: np.ndarray) -> None:
         """The Jacobian's data (coupler/interface_jacobian.py), on the structure's first vacuum modes B, once

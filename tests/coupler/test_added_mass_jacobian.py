@@ -122,3 +122,38 @@ def test_cantilever_needs_fewer_iterations_with_the_jacobian():
         tips[label], means[label] = np.array(tip), float(np.mean(iterations))
     assert means["jacobian"] <= 0.8 * means["plain"], means
     np.testing.assert_allclose(tips["jacobian"], tips["plain"], rtol=0, atol=1e-6 * np.abs(tips["plain"]).max())
+
+
+def test_added_mass_predictor_puts_the_wet_dynamics_into_the_first_try():
+    """`predictor: added_mass` (coupler/scheme.py): the linear extrapolation corrected by a Newton step of the
+    model loads = last loads - M^_a (change of acceleration), one structure solve. On the strip-theory
+    cantilever (preCICE's limits, first 0.5 s) the strip-theory fluid is that model up to its memory-free
+    BDF2 weights, so the first try's displacement residual drops by orders of magnitude and a step takes
+    one iteration less (2 s: 3.66 -> 3.01 per step, measured), with the same tip motion."""
+    settings = ["time.end=0.5", "structure.modes=0",
+                "coupling.convergence=[{data: displacement, relative: 1.0e-8}, {data: force, relative: 1.0e-7}]",
+                "coupling.acceleration={method: iqn-ils, initial_jacobian: added_mass}"]
+    tips, means, first = {}, {}, {}
+    for predictor in ("linear", "added_mass"):
+        case = load_case(CANTILEVER, settings + [f"coupling.predictor={predictor}"])
+        context = SolverContext(case.data, case.dir, None)
+        structure, fluid = build_timoshenko(context), build_strip_theory(context)
+        fluid.initialize(structure.interface(), structure.initial_kinematics())
+        lines = []
+        scheme = CouplingScheme(case["coupling"], log=lines.append)
+        scheme.initialize(structure.initial_kinematics())
+        dt, iterations, tip = case["time"]["dt"], [], []
+        for step in range(1, int(round(case["time"]["end"] / dt)) + 1):
+            result = scheme.advance(fluid, structure, step, (step - 1) * dt, dt)
+            fluid.commit()
+            structure.commit()
+            assert result.converged
+            iterations.append(result.iterations)
+            tip.append(result.kinematics[-1, 1])
+        # the first try's displacement residual of the steps after the three the correction waits for
+        first[predictor] = max(float(line.split("displacement")[1].split("rel=")[1].split()[0])
+                               for line in lines if " it   1 " in line and int(line.split()[1]) > 4)
+        tips[predictor], means[predictor] = np.array(tip), float(np.mean(iterations))
+    assert first["added_mass"] < 1e-3 * first["linear"], first
+    assert means["added_mass"] <= means["linear"] - 0.5, means
+    np.testing.assert_allclose(tips["added_mass"], tips["linear"], rtol=0, atol=1e-6 * np.abs(tips["linear"]).max())

@@ -45,6 +45,9 @@ MALFORMED = {
                  "structure:\n  solver: prescribed\n  geometry: {points: [[0, 0, 0], [1, 0, 0]], element_length: 0.5}\n"
                  "  section: {outer_diameter: 0.1}\n  motion: {amplitude: [0.001, 0, 0], frequency: 1.0}\n"),
         ["case.yaml:5", "coupling.acceleration.initial_jacobian", "structure solver 'prescribed' has none"]),
+    "added_mass_predictor_without_jacobian": (
+        mutate("{method: aitken, initial_relaxation: 0.5}", "{method: aitken, initial_relaxation: 0.5}\n  predictor: added_mass"),
+        ["coupling.predictor", "initial_jacobian: added_mass"]),
     "serial_structure_on_two_ranks": (mutate("  solver: oscillator\n", "  solver: oscillator\n  ranks: 2\n"),
                                       ["case.yaml:14", "structure.ranks", "exactly 1 rank"]),
 }

@@ -42,6 +42,9 @@ def assert_same_history(a, b):
 @pytest.mark.parametrize("case, sets", [
     (OSCILLATOR, ["time.end=0.5", "output.checkpoint_interval=40", "coupling.acceleration.method=iqn-ils"]),
     (CANTILEVER, ["time.end=0.3", "output.checkpoint_interval=25"]),
+    # the added-mass predictor's three last steps are part of the coupler's checkpoint
+    (CANTILEVER, ["time.end=0.3", "output.checkpoint_interval=25", "coupling.predictor=added_mass",
+                  "coupling.acceleration={method: iqn-ils, initial_jacobian: added_mass}"]),
 ])
 def test_restart_reproduces_the_uninterrupted_run(tmp_path, case, sets):
     full = tmp_path / "full"
