@@ -96,6 +96,26 @@ def test_oscillator_newton_step_is_exact(write_case, source):
     np.testing.assert_allclose(x, x_ref, rtol=0, atol=1e-8 * np.abs(x_ref).max())
 
 
+def run_cantilever(overrides):
+    """The strip-theory cantilever in process: (iterations per step, tip y displacement per step, log lines)."""
+    case = load_case(CANTILEVER, overrides)
+    context = SolverContext(case.data, case.dir, None)
+    structure, fluid = build_timoshenko(context), build_strip_theory(context)
+    fluid.initialize(structure.interface(), structure.initial_kinematics())
+    lines = []
+    scheme = CouplingScheme(case["coupling"], log=lines.append)
+    scheme.initialize(structure.initial_kinematics())
+    dt, iterations, tip = case["time"]["dt"], [], []
+    for step in range(1, int(round(case["time"]["end"] / dt)) + 1):
+        result = scheme.advance(fluid, structure, step, (step - 1) * dt, dt)
+        fluid.commit()
+        structure.commit()
+        assert result.converged
+        iterations.append(result.iterations)
+        tip.append(result.kinematics[-1, 1])
+    return iterations, np.array(tip), lines
+
+
 def test_cantilever_needs_fewer_iterations_with_the_jacobian():
     """Strip-theory cantilever with preCICE's limits (the benchmark's setting, first 0.5 s): the Jacobian cuts
     the iterations of plain IQN-ILS by at least 20 % (over 2 s, benchmarks/coupling_iterations.py: 4.88 ->
@@ -105,21 +125,8 @@ def test_cantilever_needs_fewer_iterations_with_the_jacobian():
     tips, means = {}, {}
     for label, acceleration in (("plain", "{method: iqn-ils}"),
                                 ("jacobian", "{method: iqn-ils, initial_jacobian: added_mass}")):
-        case = load_case(CANTILEVER, settings + [f"coupling.acceleration={acceleration}"])
-        context = SolverContext(case.data, case.dir, None)
-        structure, fluid = build_timoshenko(context), build_strip_theory(context)
-        fluid.initialize(structure.interface(), structure.initial_kinematics())
-        scheme = CouplingScheme(case["coupling"])
-        scheme.initialize(structure.initial_kinematics())
-        dt, iterations, tip = case["time"]["dt"], [], []
-        for step in range(1, int(round(case["time"]["end"] / dt)) + 1):
-            result = scheme.advance(fluid, structure, step, (step - 1) * dt, dt)
-            fluid.commit()
-            structure.commit()
-            assert result.converged
-            iterations.append(result.iterations)
-            tip.append(result.kinematics[-1, 1])
-        tips[label], means[label] = np.array(tip), float(np.mean(iterations))
+        iterations, tips[label], _ = run_cantilever(settings + [f"coupling.acceleration={acceleration}"])
+        means[label] = float(np.mean(iterations))
     assert means["jacobian"] <= 0.8 * means["plain"], means
     np.testing.assert_allclose(tips["jacobian"], tips["plain"], rtol=0, atol=1e-6 * np.abs(tips["plain"]).max())
 
@@ -135,25 +142,11 @@ def test_added_mass_predictor_puts_the_wet_dynamics_into_the_first_try():
                 "coupling.acceleration={method: iqn-ils, initial_jacobian: added_mass}"]
     tips, means, first = {}, {}, {}
     for predictor in ("linear", "added_mass"):
-        case = load_case(CANTILEVER, settings + [f"coupling.predictor={predictor}"])
-        context = SolverContext(case.data, case.dir, None)
-        structure, fluid = build_timoshenko(context), build_strip_theory(context)
-        fluid.initialize(structure.interface(), structure.initial_kinematics())
-        lines = []
-        scheme = CouplingScheme(case["coupling"], log=lines.append)
-        scheme.initialize(structure.initial_kinematics())
-        dt, iterations, tip = case["time"]["dt"], [], []
-        for step in range(1, int(round(case["time"]["end"] / dt)) + 1):
-            result = scheme.advance(fluid, structure, step, (step - 1) * dt, dt)
-            fluid.commit()
-            structure.commit()
-            assert result.converged
-            iterations.append(result.iterations)
-            tip.append(result.kinematics[-1, 1])
+        iterations, tips[predictor], lines = run_cantilever(settings + [f"coupling.predictor={predictor}"])
         # the first try's displacement residual of the steps after the three the correction waits for
         first[predictor] = max(float(line.split("displacement")[1].split("rel=")[1].split()[0])
                                for line in lines if " it   1 " in line and int(line.split()[1]) > 4)
-        tips[predictor], means[predictor] = np.array(tip), float(np.mean(iterations))
+        means[predictor] = float(np.mean(iterations))
     assert first["added_mass"] < 1e-3 * first["linear"], first
     assert means["added_mass"] <= means["linear"] - 0.5, means
     np.testing.assert_allclose(tips["added_mass"], tips["linear"], rtol=0, atol=1e-6 * np.abs(tips["linear"]).max())
