@@ -236,7 +236,7 @@ def frequency_table(analysis: Analysis, compare_modes=None, markdown=False, wet=
     if not analysis.record.vacuum_modes:
         notes.append("No modes.json in the results folder: vacuum column empty.")
     for w in as_wet_list(wet):
-        notes.append(f"Wet eigen-analysis ({wet_label(w)}): `fsi modes --wet` with the "
+        notes.append(f"{wet_label(w)}: the wet eigen-analysis of `fsi modes --wet` with the "
                      f"{w.get('fluid', {}).get('solver', 'case')} fluid's added-mass operator, paired through the "
                      "vacuum mode each wet mode grew from.")
     notes += [f"WARNING: {w}" for w in analysis.warnings + pairing_warnings(analysis)]
