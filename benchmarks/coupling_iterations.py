@@ -28,14 +28,15 @@ RUNS = [
      ["method=iqn-ils", "initial_jacobian=added_mass", "added_mass_modes=20"], 5.05, 0.8),
     # not preCICE's constant predictor: the first try corrected with the added-mass model (docs/design.md §6.4)
     ("iqn-ils + added-mass Jacobian + predictor added_mass",
-     ["method=iqn-ils", "initial_jacobian=added_mass", "../predictor=added_mass"], 5.05, 0.8),
+     ["method=iqn-ils", "initial_jacobian=added_mass", "coupling.predictor=added_mass"], 5.05, 0.8),
 ]
 
 
 def mean_iterations(acceleration: list[str]) -> dict:
     with tempfile.TemporaryDirectory() as out:
         args = [sys.executable, "-m", "coupler.cli", "run", str(CASE), "--output", out, "--force"]
-        keys = [f"coupling.{a[3:]}" if a.startswith("../") else f"coupling.acceleration.{a}" for a in acceleration]
+        # acceleration keys, or full keys (coupling.predictor=...)
+        keys = [a if a.startswith("coupling.") else f"coupling.acceleration.{a}" for a in acceleration]
         for s in SETTINGS + keys:
             args += ["--set", s]
         proc = subprocess.run(args, capture_output=True, text=True, cwd=REPO)

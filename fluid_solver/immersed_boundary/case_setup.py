@@ -35,9 +35,10 @@ IMMERSED_BOUNDARY_PROPERTIES = {
                                   "description": "forcing projection: Krylov iterations per step (one "
                                                  "pressure solve each)"},
     "projection_deflation": {"type": "boolean", "default": True,
-                             "description": "forcing projection on a refined grid (GMRES): deflate the "
-                                            "breathing modes, one per beam node (one pressure solve each "
-                                            "per grid; the spool: 28 instead of 106 iterations, docs/fsi.md)"},
+                             "description": "on a refined grid (GMRES), the IB projection and the added-mass "
+                                            "operator deflate the breathing modes, one per beam node (one "
+                                            "pressure solve each per grid; the spool: 28 instead of 106 "
+                                            "iterations, docs/fsi.md)"},
     "forcing_iterations": {"type": "integer", "minimum": 1, "default": 3,
                            "description": "forcing direct: multi-direct-forcing iterations per time step"},
     "kernel": {"enum": ["roma3", "peskin4"], "default": "roma3", "description": "regularised delta"},

@@ -44,22 +44,22 @@ class ImpulsiveAddedMass:
     """solver: NavierStokesSolver (either discretisation); body: ImmersedBody already placed (move) at
     `kinematics` (n, 12); rtol: relative residual (of the Galerkin system; of the normal equations with
     one unknown per point), weighted L2; max_iterations: per right-hand side; force_spacing: side [m] of the
-    force patches (ForcePatches; 0: one force unknown per point)."""
+    force patches (ForcePatches; 0: one force unknown per point); deflation: deflate the breathing modes
+    on a refined grid (fluid.immersed_boundary.projection_deflation)."""
 
     def __init__(self, solver, body, kinematics: np.ndarray, rtol: float, max_iterations: int,
-                 force_spacing: float = 0.0):
+                 force_spacing: float = 0.0, deflation: bool = True):
         self.solver, self.body = solver, body
         self.kinematics = np.array(kinematics, dtype=float).reshape(-1, 12)
         self.rtol, self.max_iterations = float(rtol), int(max_iterations)
         self.projection = ConstrainedProjection(solver, body, force_spacing, rtol)
         self.patches = self.projection.patches
-        if not self.patches.identity and self.projection.solve == self.projection.gmres:
+        if deflation and not self.patches.identity and self.projection.solve == self.projection.gmres:
             # GMRES (refined grid): deflate the breathing modes (ib_deflation.py), one pressure solve per
             # beam node once, against tens of iterations saved per right-hand side
-            from .ib_deflation import BreathingDeflation, node_shape_functions, rest_normals
+            from .ib_deflation import BreathingDeflation
 
-            self.projection.deflation = BreathingDeflation.build(
-                self.projection, node_shape_functions(body.interface_map), rest_normals(body.interface_map))
+            self.projection.deflation = BreathingDeflation.build(self.projection, body.interface_map)
         self.iterations: list[int] = []
         self.wall_time_s = 0.0
 

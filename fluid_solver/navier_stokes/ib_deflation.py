@@ -71,12 +71,14 @@ class BreathingDeflation:
         self._shift = self.reference * np.linalg.inv(self.coarse) - np.eye(k)
 
     @staticmethod
-    def coarse_basis(projection, node_weights: np.ndarray, normals: np.ndarray) -> np.ndarray:
-        """U: the breathing pattern of each group of beam nodes at the patches, weighted-orthonormal.
-        node_weights: (points, nodes) shape functions N_k at the points; normals: (points, 3) the rest
-        configuration's outward normals (used for no_slip, whose unknowns are vectors)."""
+    def coarse_basis(projection, interface_map) -> np.ndarray:
+        """U: the breathing pattern of each group of beam nodes at the patches, weighted-orthonormal: the
+        nodes' shape functions at the points (interface_map: the body's BeamSurfaceMap), along the rest
+        configuration's outward normals for no_slip, whose unknowns are vectors."""
         patches = projection.patches
-        active = projection._point_mask[:, 0]
+        active = np.ravel(projection.mask)
+        node_weights = node_shape_functions(interface_map)
+        normals = rest_normals(interface_map) if projection.normals is None else None
         n_nodes = node_weights.shape[1]
         groups = np.arange(n_nodes) * min(n_nodes, MAX_COARSE_VECTORS) // n_nodes
         columns = []
@@ -92,16 +94,17 @@ class BreathingDeflation:
         return Z @ (vectors[:, keep] / np.sqrt(values[keep]))
 
     @classmethod
-    def build(cls, projection, node_weights: np.ndarray, normals: np.ndarray, diffusion=None):
-        """The deflation for `projection`'s operator at the body's current points: k + 1 applies of A
-        (k pressure solves for T, one for the reference eigenvalue)."""
+    def build(cls, projection, interface_map):
+        """The deflation for `projection`'s operator (without the viscous step's H^-1: a preconditioner
+        need not be exact) at the body's current points: k + 1 applies of A (k pressure solves for T, one
+        for the reference eigenvalue)."""
         patches = projection.patches
         shape = unknowns_shape(projection)
-        U = cls.coarse_basis(projection, node_weights, normals)
+        U = cls.coarse_basis(projection, interface_map)
         w = flat_weights(projection)
 
         def operator(v):
-            return patches.mean(projection.apply(patches.to_points(v.reshape(shape)), diffusion=diffusion)).ravel()
+            return patches.mean(projection.apply(patches.to_points(v.reshape(shape)))).ravel()
 
         AU = np.stack([operator(U[:, j]) for j in range(U.shape[1])], axis=1)
         coarse = U.T @ (w[:, None] * AU)
@@ -110,10 +113,10 @@ class BreathingDeflation:
         return cls(U, w, coarse, reference)
 
     @classmethod
-    def restored(cls, projection, node_weights, normals, coarse, reference):
+    def restored(cls, projection, interface_map, coarse, reference):
         """The deflation of a checkpoint: the basis made again (it depends on the patches only), T and lam
         as saved, so a restarted run continues bit for bit."""
-        U = cls.coarse_basis(projection, node_weights, normals)
+        U = cls.coarse_basis(projection, interface_map)
         return cls(U, flat_weights(projection), coarse, reference)
 
     def __call__(self, values: np.ndarray) -> np.ndarray:

@@ -94,7 +94,6 @@ class ImmersedForcing:
             self._projection = ConstrainedProjection(solver, self.body, self.force_spacing, self.rtol,
                                                      reference_positions=rest)
             self._projection_grid = grid
-            self._projection.refresh()
             if self.deflation and self._projection.solve == self._projection.gmres:
                 self._deflate(self._projection)
         self._projection.refresh()
@@ -103,14 +102,13 @@ class ImmersedForcing:
     def _deflate(self, projection) -> None:
         """Set the projection's breathing-mode deflation: made with its operator at the body's points now
         (one pressure solve per beam node), or the checkpoint's T and lam after a restart."""
-        from .ib_deflation import BreathingDeflation, node_shape_functions, rest_normals
+        from .ib_deflation import BreathingDeflation
 
-        node_weights, normals = node_shape_functions(self.body.interface_map), rest_normals(self.body.interface_map)
         restored, self._restored_deflation = self._restored_deflation, None
         if restored is not None and restored[2] == self._projection_grid[1]:      # made on this very grid
-            projection.deflation = BreathingDeflation.restored(projection, node_weights, normals, *restored[:2])
+            projection.deflation = BreathingDeflation.restored(projection, self.body.interface_map, *restored[:2])
         else:
-            projection.deflation = BreathingDeflation.build(projection, node_weights, normals)
+            projection.deflation = BreathingDeflation.build(projection, self.body.interface_map)
 
     def deflation_state(self) -> tuple[np.ndarray, float] | None:
         """(T, lam) of the current projection's deflation, for a checkpoint (None: no deflation)."""

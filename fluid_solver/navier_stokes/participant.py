@@ -247,7 +247,8 @@ class NavierStokesParticipant(FluidSolver):
             self.body.move(self._kin_now)
             self._added_mass = ImpulsiveAddedMass(self.solver, self.body, self._kin_now, ib["operator_rtol"],
                                                   ib["operator_max_iterations"],
-                                                  ib["operator_force_spacing"] * finest_spacing(self.config))
+                                                  ib["operator_force_spacing"] * finest_spacing(self.config),
+                                                  deflation=ib["projection_deflation"])
         return self._added_mass.loads(accelerations)
 
     def acceleration_per_velocity(self) -> float:
