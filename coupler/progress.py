@@ -18,15 +18,19 @@ def format_duration(seconds: float) -> str:
 
 
 class Progress:
-    def __init__(self, steps: int, t_end: float, interval_s: float, stream=None):
+    def __init__(self, steps: int, t_end: float, interval_s: float, stream=None, first_step: int = 1):
+        """`first_step`: the first step this process runs (a restart's checkpoint step + 1), so the ETA is
+        the remaining steps at this process's own pace, not at a pace counted from step 0."""
         self.steps, self.t_end, self.interval = steps, t_end, interval_s
+        self.done_before = first_step - 1
         self.stream = stream or sys.stdout
         self.start = time.monotonic()
         self.last_print = -float("inf")
 
     def line(self, step, t, iterations, residual) -> str:
         elapsed = time.monotonic() - self.start
-        eta = elapsed * (self.steps - step) / step if step else float("inf")
+        done = step - self.done_before
+        eta = elapsed * (self.steps - step) / done if done > 0 else float("inf")
         return (f"{PREFIX} step {step}/{self.steps}  t = {t:.4g}/{self.t_end:.4g} s  it {iterations:3d}  "
                 f"res {residual:.2e}  elapsed {format_duration(elapsed)}  ETA {format_duration(eta)}")
 

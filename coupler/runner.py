@@ -377,7 +377,7 @@ class Run:
                                    state["step"], publish_s)
         else:
             self.history = History(self.results / "history.h5", publish_interval_s=publish_s)
-        progress = Progress(steps, steps * dt, interval)
+        progress = Progress(steps, steps * dt, interval, first_step=first)
         names = [m.data for m in scheme.measures]
         checkpoint_interval = case["output"]["checkpoint_interval"]
         for step in range(first, steps + 1):
