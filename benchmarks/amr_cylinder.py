@@ -1,13 +1,17 @@
-"""Benchmark: the oscillating cylinder (cases/verification/oscillating_cylinder.yaml) with refinement around
-the body versus the uniform grid of the same finest spacing: cells, wall time, added mass and damping.
+"""Benchmark: the oscillating Stokes cylinder (cases/verification/oscillating_cylinder.yaml, no immersed-boundary
+key set: the IB projection) on refined grids versus the uniform grid of the same finest spacing, in the same
+run: leaf cells, wall time, cost per leaf cell and step, C_a and damping against the exact Stokes solution.
 
-    nice -n 10 .venv/bin/python benchmarks/amr_cylinder.py [--cells 16] [--levels 1 2] [--steps 200] [--json]
+    nice -n 10 .venv/bin/python benchmarks/amr_cylinder.py [--beta 25] [--cells 20] [--steps 80]
+                                                            [--levels 1 2] [--periods 2] [--json]
 
-Each variant runs in-process (prescribed motion, 100 steps per period, beta = 20, KC = 0.063) and the force
-is fitted over the second period against -m_a a - c v. Prints one row per variant and the ratios to the
-uniform run; the issue asks for C_a and damping within 1 %, <= 25 % of the cells and < 1/2 of the wall time.
-For 2 levels the quasi-2D z extent is one base cell = 4 finest cells, so the uniform reference of that row is
-the 2-cell-thick uniform run scaled by 2 in cells and time (z is periodic and the flow is 2D).
+Defaults: issue 12's cylinder (beta = 25, KC = 0.13 scaled to D = 0.02 m, f = 0.05 Hz, D/h = 20 on the finest
+level, 80 steps per period), two periods, the force fitted over the second. Every grid is 2^max(levels) finest
+cells thick in z (periodic; the flow is 2D), so the uniform and the refined runs span the same domain and
+their cells are cubes. The refinement keys are the defaults (the surface band plus the viscous layer's
+vorticity fraction). Prints one row per grid and the ratios to the uniform run; issue 12 asks for <= 1.5x the
+uniform cost per leaf cell and step and <= 0.4x its wall time at equal accuracy (C_a within 1 %, damping
+within 3 % of the uniform run).
 """
 from __future__ import annotations
 
@@ -26,58 +30,68 @@ sys.path.insert(0, str(ROOT / "tests" / "fsi"))
 
 import numpy as np  # noqa: E402
 
-from fsi_cases import cylinder_participant as _cylinder  # noqa: E402
-from fsi_cases import refined_overrides as refined  # noqa: E402
-from fsi_cases import run_prescribed  # noqa: E402
+from fsi_cases import cylinder_participant, layer_overrides, run_prescribed  # noqa: E402
 from stokes_reference import fit_force, stokes_coefficients  # noqa: E402
 
+D, F, A, RHO = 0.02, 0.05, 2.0e-4, 1000.0
 
-def variant(cpd, levels, steps):
-    extra = [] if levels == 0 else refined(cpd, levels)
-    if levels >= 2:                  # z: one base cell (2^levels finest cells)
-        h = 0.02 / cpd
-        z = 2 ** levels * h
-        extra += [f"fluid.domain.upper=[{0.5 * 8 * 0.02}, {0.5 * 8 * 0.02}, {z}]",
-                  f"structure.geometry.points=[[0, 0, 0], [0, 0, {z}]]", f"structure.geometry.element_length={z}"]
+
+def variant(beta, cells, steps, levels, thickness, periods):
+    nu = D * D * F / beta
+    extra = ["fluid.immersed_boundary={surface: generated}", f"fluid.viscosity={nu * RHO}",
+             *layer_overrides(cells, levels, thickness)]
+    case, structure, fluid = cylinder_participant(cells, extra, steps)
     t0 = time.perf_counter()
-    case, structure, fluid = _cylinder(cpd, extra)
-    t, F = run_prescribed(fluid, structure, steps, case["time"]["dt"])
+    t, force = run_prescribed(fluid, structure, periods * steps, case["time"]["dt"])
     wall = time.perf_counter() - t0
     length = case["structure"]["geometry"]["points"][1][2]
-    ca, damping = fit_force(t, F[:, 0], 2.0e-4, 0.05, 1000.0, 0.02, length)
-    s = fluid.solver
-    cells = s.discretisation.cell_counts()["cells"]
-    thickness = 2 ** max(levels, 1) // 2        # z cells of the uniform reference (2) -> factor
-    return {"levels": levels, "cells": int(cells), "wall_s": round(wall, 2), "step_ms": round(1e3 * wall / steps, 2),
-            "C_a": float(ca), "damping": float(damping), "z_factor": thickness}
+    ca, damping = fit_force(t, force[:, 0], A, F, RHO, D, length, periods_skipped=periods - 1)
+    ca_exact, damping_exact = stokes_coefficients(D, F, nu)
+    grid = fluid.solver.discretisation
+    leaves = int(grid.cell_counts()["cells"])
+    return {"levels": levels, "leaf_cells": leaves, "wall_s": round(wall, 2),
+            "us_per_leaf_cell_step": 1e6 * wall / (leaves * periods * steps),
+            "C_a": float(ca), "damping": float(damping),
+            "C_a_vs_exact": float(ca / ca_exact - 1), "damping_vs_exact": float(damping / damping_exact - 1),
+            "projection_iterations_per_step": float(np.mean(fluid._projection_iterations))}
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--cells", type=int, default=16, help="finest cells per diameter D/h")
+    ap.add_argument("--beta", type=float, default=25.0, help="Stokes number D^2 f / nu")
+    ap.add_argument("--cells", type=int, default=20, help="finest cells per diameter D/h")
+    ap.add_argument("--steps", type=int, default=80, help="steps per period")
     ap.add_argument("--levels", type=int, nargs="+", default=[1, 2])
-    ap.add_argument("--steps", type=int, default=200)
+    ap.add_argument("--periods", type=int, default=2, help="periods run (the fit takes the last)")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
-    ca_ex, c_ex = stokes_coefficients(0.02, 0.05, 1.0e-6)
-    rows = [variant(args.cells, 0, args.steps)] + [variant(args.cells, lv, args.steps) for lv in args.levels]
+    thickness = 2 ** max(args.levels + [1])
+    rows = [variant(args.beta, args.cells, args.steps, lv, thickness, args.periods) for lv in [0] + args.levels]
     ref = rows[0]
     for r in rows:
-        f = r["z_factor"]
-        r["cells_ratio"] = r["cells"] / (ref["cells"] * f)
-        r["wall_ratio"] = r["wall_s"] / (ref["wall_s"] * f)
+        r["cells_ratio"] = r["leaf_cells"] / ref["leaf_cells"]
+        r["wall_ratio"] = r["wall_s"] / ref["wall_s"]
+        r["cost_ratio"] = r["us_per_leaf_cell_step"] / ref["us_per_leaf_cell_step"]
         r["C_a_vs_uniform"] = r["C_a"] / ref["C_a"] - 1.0
         r["damping_vs_uniform"] = r["damping"] / ref["damping"] - 1.0
-        r["C_a_vs_exact"] = r["C_a"] / ca_ex - 1.0
     if args.json:
-        print(json.dumps({"D_over_h": args.cells, "load_average": os.getloadavg()[0], "rows": rows}))
+        print(json.dumps({"beta": args.beta, "D_over_h": args.cells, "steps_per_period": args.steps,
+                          "load_average": os.getloadavg()[0], "rows": rows}))
         return
-    print(f"oscillating cylinder, D/h = {args.cells} on the finest level, {args.steps} steps; "
+    h = D / args.cells
+    nu = D * D * F / args.beta
+    print(f"oscillating cylinder, beta = {args.beta:g}, D/h = {args.cells} on the finest level "
+          f"(delta/h = {D / np.sqrt(np.pi * args.beta) / h:.2f}), {args.steps} steps per period "
+          f"(nu dt/h^2 = {nu / (F * args.steps) / h**2:.3f}), {args.periods} periods, {thickness} finest cells in z; "
           f"load average {os.getloadavg()[0]:.2f}")
-    print("levels   cells  cells/uniform  wall [s]  wall/uniform   C_a      vs uniform  damping  vs uniform")
+    print("levels  leaf cells  cells/uniform  wall [s]  wall/uniform  us/(leaf cell step)  cost/uniform  "
+          "IB its/step  C_a vs exact  vs uniform  damping vs exact  vs uniform")
     for r in rows:
-        print(f"{r['levels']:5d} {r['cells']:8d}  {r['cells_ratio']:11.3f}  {r['wall_s']:8.2f}  {r['wall_ratio']:11.3f}"
-              f"   {r['C_a']:.5f}  {r['C_a_vs_uniform']:+.5f}   {r['damping']:.5f}  {r['damping_vs_uniform']:+.5f}")
+        print(f"{r['levels']:6d}  {r['leaf_cells']:10d}  {r['cells_ratio']:13.3f}  {r['wall_s']:8.1f}  "
+              f"{r['wall_ratio']:12.3f}  {r['us_per_leaf_cell_step']:19.1f}  {r['cost_ratio']:12.2f}  "
+              f"{r['projection_iterations_per_step']:11.1f}  {100 * r['C_a_vs_exact']:+11.2f} %  "
+              f"{100 * r['C_a_vs_uniform']:+8.2f} %  {100 * r['damping_vs_exact']:+15.2f} %  "
+              f"{100 * r['damping_vs_uniform']:+8.2f} %")
 
 
 if __name__ == "__main__":

@@ -91,6 +91,25 @@ class GridTransfer(NamedTuple):
     cells: Callable | None
 
 
+#: refinement.vorticity_fraction around a no-slip immersed body by default: |omega| of a Stokes layer
+#: decays as exp(-y / delta), so 0.05 of the peak tags about 3 delta (docs/fsi.md "Refinement that follows")
+VISCOUS_LAYER_FRACTION = 0.05
+
+
+def viscous_layer_fraction(config: dict) -> float | None:
+    """The effective refinement.vorticity_fraction of a fluid section: its value (0: off), or by default
+    VISCOUS_LAYER_FRACTION around a no-slip immersed body (a no-penetration body has no viscous layer to
+    follow), None without refinement or body."""
+    ref = config.get("refinement") or {}
+    fraction = ref.get("vorticity_fraction")
+    if fraction is None:
+        ib = config.get("immersed_boundary")
+        if not ref.get("levels") or ib is None or ib.get("constraint", "no_slip") != "no_slip":
+            return None
+        fraction = VISCOUS_LAYER_FRACTION
+    return float(fraction) if fraction > 0 else None
+
+
 class CompositeGrid(ExplicitTermsCache):
     """config: the fluid section with defaults; bounds: Boundaries; points: (N, 3) Lagrangian points [m]
     to refine around (None: only the static `refinement.regions` and the vorticity); `regrid` moves the
@@ -108,6 +127,7 @@ class CompositeGrid(ExplicitTermsCache):
         self.points = None if points is None else np.asarray(points, dtype=float).reshape(-1, 3)
         self.half_support = 1.5          # IB kernel half-width in finest cells (roma3); `regrid` may set it
         self.refinement = RefinementConfig.from_case(config["refinement"])
+        self.vorticity_fraction = viscous_layer_fraction(config)
         self.x0 = np.asarray(config["domain"]["lower"], float)
         self.x1 = np.asarray(config["domain"]["upper"], float)
         self.hierarchy = self._make_hierarchy()
@@ -115,12 +135,22 @@ class CompositeGrid(ExplicitTermsCache):
         self._assemble()
 
     # -- hierarchy ---------------------------------------------------------------------------------------
-    def _make_hierarchy(self, u=None):
-        """The hierarchy around the points, the regions and (with u, the current velocity Vecs) the
-        vorticity."""
-        cfg = self.config
+    def _make_hierarchy(self, u=None, tags=None):
+        """The hierarchy from `tags` (default: `_tags(u)`)."""
         ref = self.refinement
-        base = np.asarray(cfg["base_cells"], dtype=np.int64)
+        base = np.asarray(self.config["base_cells"], dtype=np.int64)
+        periodic = tuple(self.bounds.periodic)
+        tags = self._tags(u) if tags is None else tags
+        if ref.levels == 0 or not any(t.shape[0] for t in tags):
+            return AMRHierarchy.from_boxes(self.x0, self.x1, base, [], periodic, n_ranks=self.size)
+        return build_hierarchy(self.x0, self.x1, base, tags, ref.efficiency, periodic, self.size,
+                               max_box_size=ref.max_box_size, min_box_size=ref.min_box_size)
+
+    def _tags(self, u=None) -> list:
+        """Per level l < levels, the level-l cells to refine: around the points, the regions and (with u,
+        the current velocity Vecs) the vorticity."""
+        ref = self.refinement
+        base = np.asarray(self.config["base_cells"], dtype=np.int64)
         base_dx = (self.x1 - self.x0) / base
         periodic = tuple(self.bounds.periodic)
         tags = region_tags(ref.regions, self.x0, base_dx, base, ref.levels)
@@ -128,21 +158,68 @@ class CompositeGrid(ExplicitTermsCache):
             near = surface_tags(self.points, self.x0, base_dx, base, ref.levels, self.half_support,
                                 ref.buffer_cells, periodic=periodic)
             tags = [merge_tags(a, b) for a, b in zip(tags, near)]
-        if ref.vorticity_threshold is not None and u is not None:
+        if self.follows_vorticity and u is not None:
             tags = [merge_tags(a, b) for a, b in zip(tags, self._vorticity_tags(ref, u))]
-        if ref.levels == 0 or not any(t.shape[0] for t in tags):
-            return AMRHierarchy.from_boxes(self.x0, self.x1, base, [], periodic, n_ranks=self.size)
-        return build_hierarchy(self.x0, self.x1, base, tags, ref.efficiency, periodic, self.size,
-                               max_box_size=ref.max_box_size, min_box_size=ref.min_box_size)
+        return tags
+
+    def covers(self, tags) -> bool:
+        """Whether the current hierarchy refines every tagged cell (tags[l]: level-l cells whose children
+        must exist). Levels are unions of refined parents, so one child per tagged cell decides."""
+        levels = self.hierarchy.levels
+        for l, t in enumerate(tags):
+            if t.shape[0] == 0:
+                continue
+            if l + 1 >= len(levels) or not bx.contains_points(levels[l + 1].boxes, 2 * t).all():
+                return False
+        return True
+
+    def boxes_state(self) -> dict[str, np.ndarray]:
+        """The hierarchy's boxes and owners per refined level, for a checkpoint: a grid that followed the
+        vorticity cannot be rebuilt from the points alone (`adopt_boxes`)."""
+        out = {}
+        for lev in self.hierarchy.levels[1:]:
+            out[f"amr_boxes{lev.index}"] = np.asarray(lev.boxes, dtype=np.int64)
+            out[f"amr_ranks{lev.index}"] = np.asarray(lev.ranks, dtype=np.int64)
+        return out
+
+    def adopt_boxes(self, arrays: dict, points=None) -> None:
+        """Rebuild on the boxes and owners of `boxes_state` (a restart, before the state is set); points:
+        the Lagrangian points the refinement was made around [m]."""
+        if points is not None:
+            self.points = np.asarray(points, dtype=float).reshape(-1, 3)
+        base = np.asarray(self.config["base_cells"], dtype=np.int64)
+        periodic = tuple(self.bounds.periodic)
+        fine = []
+        while f"amr_boxes{len(fine) + 1}" in arrays:
+            fine.append(np.asarray(arrays[f"amr_boxes{len(fine) + 1}"], dtype=np.int64))
+        h = AMRHierarchy.from_boxes(self.x0, self.x1, base, fine, periodic, n_ranks=self.size)
+        for lev in h.levels[1:]:
+            order = np.asarray(arrays[f"amr_ranks{lev.index}"], dtype=np.int64)
+            lev.boxes, lev.ranks = bx.as_boxes(fine[lev.index - 1]), order
+        self.destroy()
+        self.hierarchy = h
+        self._assemble()
+
+    @property
+    def follows_vorticity(self) -> bool:
+        """Whether regrids tag by the vorticity (an absolute threshold or a fraction of the largest)."""
+        return self.refinement.vorticity_threshold is not None or self.vorticity_fraction is not None
 
     def _vorticity_tags(self, ref, u) -> list:
-        """Tags per level where |curl u| of the current field exceeds refinement.vorticity_threshold [1/s]:
-        a leaf of level L < levels tags itself, a finest-level leaf tags its parent (so it stays refined);
-        build_hierarchy adds the coarser levels' tags that nesting needs."""
+        """Tags per level where |curl u| of the current field exceeds refinement.vorticity_threshold [1/s]
+        or vorticity_fraction of its largest value on the grid: a leaf of level L < levels tags itself, a
+        finest-level leaf tags its parent (so it stays refined); build_hierarchy adds the coarser levels'
+        tags that nesting needs. A tagged coarse leaf is refined by one level per regrid, so a band reaches
+        the finest level after `levels` regrids."""
         from .amr.output import vorticity_magnitude
         velocity = self._all(self.cell_velocity(u).ravel()).reshape(-1, 3)
         omega = vorticity_magnitude(self.leaves, velocity)
-        hot = omega > ref.vorticity_threshold
+        hot = np.zeros(omega.shape, dtype=bool)
+        if ref.vorticity_threshold is not None:
+            hot |= omega > ref.vorticity_threshold
+        peak = float(omega.max()) if omega.size else 0.0
+        if self.vorticity_fraction is not None and peak > 0.0:
+            hot |= omega > self.vorticity_fraction * peak
         level = self.leaves.level_of()
         centres = self.leaves.centres()
 
@@ -506,7 +583,7 @@ class CompositeGrid(ExplicitTermsCache):
         if steps == 0:
             return False
         if positions is None:
-            return ref.vorticity_threshold is not None and steps % ref.regrid_interval == 0
+            return self.follows_vorticity and steps % ref.regrid_interval == 0
         return steps % ref.regrid_interval == 0 or self.moved_past_buffer(positions)
 
     def regrid(self, u, points=None, half_support=None, move_state: bool = True):
@@ -520,7 +597,12 @@ class CompositeGrid(ExplicitTermsCache):
             self.points = np.asarray(points, dtype=float).reshape(-1, 3)
         if half_support is not None:
             self.half_support = float(half_support)
-        new_h = self._make_hierarchy(u)
+        tags = self._tags(u)
+        if self.hierarchy.n_levels > 1 and self.covers(tags):
+            # the refined region still holds every tag: no rebuild (a hysteresis: a vorticity band that
+            # changes with the phase of an oscillation does not rebuild the grid at every regrid)
+            return None
+        new_h = self._make_hierarchy(tags=tags)
         old_h = self.hierarchy
         if (new_h.n_levels == old_h.n_levels and all(
                 a.boxes.shape == b.boxes.shape and np.array_equal(a.boxes, b.boxes) and np.array_equal(a.ranks, b.ranks)

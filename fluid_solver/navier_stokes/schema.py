@@ -156,10 +156,10 @@ def check(case) -> None:
                 raise CaseInputError(f"refinement region {region['lower']} .. {region['upper']} must be a non-empty "
                                      f"box inside the domain", ("fluid", "refinement", "regions", i))
         if (not refinement.get("regions") and fluid.get("immersed_boundary") is None
-                and refinement.get("vorticity_threshold") is None):
+                and refinement.get("vorticity_threshold") is None and not refinement.get("vorticity_fraction")):
             raise CaseInputError("refinement.levels > 0 refines around the immersed surface, static regions or "
                                  "vorticity: give fluid.immersed_boundary, refinement.regions or "
-                                 "refinement.vorticity_threshold", ("fluid", "refinement", "levels"))
+                                 "refinement.vorticity_threshold or vorticity_fraction", ("fluid", "refinement", "levels"))
     if fluid["base_cells"][0] < fluid.get("ranks", 1):
         raise CaseInputError(f"{fluid['base_cells'][0]} cells along x cannot be shared by {fluid['ranks']} ranks",
                              ("fluid", "ranks"))

@@ -430,14 +430,23 @@ class NavierStokesSolver:
         if s["dt_prev"] is not None:
             out["dt_prev"] = np.array(s["dt_prev"])
         if self.discretisation.points is not None:
-            out["amr_points"] = self.discretisation.points   # the grid is rebuilt from them (deterministic)
+            out["amr_points"] = self.discretisation.points
+        if hasattr(self.discretisation, "boxes_state"):
+            out.update(self.discretisation.boxes_state())     # the grid as it is, not as the points give it
         return out
 
     def restart(self, arrays: dict[str, np.ndarray]) -> None:
         def triple(key):
             return [np.array(arrays[f"{key}{d}"]) for d in range(3)] if f"{key}0" in arrays else None
 
-        if "amr_points" in arrays:
+        if "amr_boxes1" in arrays:
+            points = np.array(arrays["amr_points"]) if "amr_points" in arrays else None
+            self.discretisation.adopt_boxes(arrays, points)
+            self._destroy_helmholtz()
+            self._destroy_vectors()
+            self._allocate_vectors()
+            self._after_regrid({"initial": True, "divergence_after": 0.0})     # the state follows
+        elif "amr_points" in arrays:          # a checkpoint from before the boxes were saved
             self.regrid(np.array(arrays["amr_points"]))
         self.set_state({
             "u": triple("u"), "p": np.array(arrays["p"]), "phi": np.array(arrays["phi"]),

@@ -243,3 +243,54 @@ def test_vorticity_threshold_refines_where_the_vorticity_is_high():
     assert grid.leaves.n < 0.75 * (2 * n) ** 2 * 2        # and not the whole domain
     s.step(0.005)
     assert s.max_divergence() < 1e-10 * 1.0 * 2 * n
+
+
+def test_vorticity_fraction_tags_the_same_cells_as_that_fraction_of_the_peak_as_threshold():
+    n = 16
+    k = 2 * np.pi
+    base = {"domain": {"lower": [0, 0, 0], "upper": [1.0, 1.0, 1.0 / n]}, "base_cells": [n, n, 1],
+            "boundaries": PERIODIC, "viscosity": 1e-2, "density": 1.0,
+            "initial_condition": {"type": "taylor_green", "amplitude": 1.0}}
+    from fluid_solver.navier_stokes.amr.output import vorticity_magnitude
+    relative = NavierStokesSolver({**base, "refinement": {"levels": 1, "vorticity_fraction": 0.8}})
+    grid = relative.discretisation
+    peak = vorticity_magnitude(grid.leaves, grid.cell_velocity(relative.u)).max()
+    absolute = NavierStokesSolver({**base, "refinement": {"levels": 1, "vorticity_threshold": 0.8 * peak}})
+    assert relative.regrid() and absolute.regrid()
+    a, b = (s.discretisation.hierarchy.levels[1].boxes for s in (relative, absolute))
+    assert a.shape[0] > 0 and np.array_equal(a, b)
+
+
+def test_viscous_layer_fraction_defaults_on_around_a_no_slip_body_only():
+    from fluid_solver.navier_stokes.composite_grid import VISCOUS_LAYER_FRACTION, viscous_layer_fraction
+    refined = {"refinement": {"levels": 2}}
+    assert viscous_layer_fraction({**refined, "immersed_boundary": {"surface": "generated"}}) == VISCOUS_LAYER_FRACTION
+    assert viscous_layer_fraction({**refined, "immersed_boundary": {"constraint": "no_slip"}}) == VISCOUS_LAYER_FRACTION
+    assert viscous_layer_fraction({**refined, "immersed_boundary": {"constraint": "no_penetration"}}) is None
+    assert viscous_layer_fraction(refined) is None                                    # no body
+    assert viscous_layer_fraction({"refinement": {"levels": 0}, "immersed_boundary": {}}) is None
+    off = {"refinement": {"levels": 2, "vorticity_fraction": 0.0}, "immersed_boundary": {}}
+    assert viscous_layer_fraction(off) is None
+    assert viscous_layer_fraction({"refinement": {"levels": 1, "vorticity_fraction": 0.2}}) == 0.2
+
+
+def test_restart_brings_back_a_grid_that_followed_the_vorticity():
+    # the refined boxes come from the field, not from points: the checkpoint carries them
+    n = 16
+    cfg = {"domain": {"lower": [0, 0, 0], "upper": [1.0, 1.0, 1.0 / n]}, "base_cells": [n, n, 1],
+           "boundaries": PERIODIC, "viscosity": 1e-2, "density": 1.0,
+           "initial_condition": {"type": "taylor_green", "amplitude": 1.0},
+           "refinement": {"levels": 1, "vorticity_fraction": 0.8}}
+    s = NavierStokesSolver(cfg)
+    assert s.regrid()
+    s.step(0.005)
+    saved = s.checkpoint()
+    again = NavierStokesSolver(cfg)
+    assert again.discretisation.hierarchy.n_levels == 1        # nothing to refine in a fresh solver
+    again.restart(saved)
+    for a, b in zip(s.discretisation.hierarchy.levels, again.discretisation.hierarchy.levels):
+        assert np.array_equal(a.boxes, b.boxes) and np.array_equal(a.ranks, b.ranks)
+    s.step(0.005)
+    again.step(0.005)
+    for d in range(3):
+        assert np.array_equal(s.u[d].getArray(), again.u[d].getArray())

@@ -124,8 +124,9 @@ def test_immersed_boundary_restart(tmp_path):
 
 
 def test_refined_immersed_boundary_restart(tmp_path):
-    """The same on a refined grid (one level around the body, regrids every 3 steps): the hierarchy is
-    rebuilt from the checkpointed surface points, so the restarted run continues bit for bit. Each regrid is
+    """The same on a refined grid (one level around the body and, by default for a no-slip body, where the
+    vorticity exceeds 5 % of its peak; regrids every 3 steps): the hierarchy comes back from the checkpointed
+    boxes (the vorticity is not in the points), so the restarted run continues bit for bit. Each regrid is
     announced to the coupler as set-up work (the watchdog's first-reply allowance for that step's solve)."""
     full = _restarted_cylinder_matches(tmp_path, ["time.end=2.0", "output.checkpoint_interval=4",
                                                   "fluid.base_cells=[16, 16, 1]",

@@ -65,12 +65,33 @@ def cylinder_overrides(cells_per_diameter: int, steps_per_period: int, box_diame
 
 
 def refined_overrides(cells_per_diameter: int, levels: int = 1, buffer_cells: int = 4,
-                      regrid_interval: int = 10) -> list[str]:
+                      regrid_interval: int = 10, vorticity_fraction: float | None = None) -> list[str]:
     """--set overrides (after `cylinder_overrides`) for refinement around the cylinder: the same finest
-    spacing D/h from a base 2^levels times coarser, one base cell thick in z."""
+    spacing D/h from a base 2^levels times coarser, one base cell thick in z (vorticity_fraction None: the
+    default)."""
     n = cells_per_diameter * 8 // 2 ** levels
+    fraction = "" if vorticity_fraction is None else f", vorticity_fraction: {vorticity_fraction}"
     return [f"fluid.base_cells=[{n}, {n}, 1]",
-            f"fluid.refinement={{levels: {levels}, buffer_cells: {buffer_cells}, regrid_interval: {regrid_interval}}}"]
+            f"fluid.refinement={{levels: {levels}, buffer_cells: {buffer_cells}, regrid_interval: {regrid_interval}"
+            f"{fraction}}}"]
+
+
+def layer_overrides(cells_per_diameter: int, levels: int, thickness_cells: int, buffer_cells: int = 4,
+                    diameter: float = 0.02, box_diameters: float = 8.0) -> list[str]:
+    """--set overrides (after `cylinder_overrides`) for a quasi-2D grid `thickness_cells` finest cells thick
+    in z (a power of 2, at least 2^levels): uniform (levels 0) or refined from a base 2^levels times
+    coarser, so that uniform and refined runs span the same z and the finest cells are cubes."""
+    h = diameter / cells_per_diameter
+    n = int(round(cells_per_diameter * box_diameters)) // 2 ** levels
+    nz = thickness_cells // 2 ** levels
+    if nz < 1 or nz * 2 ** levels != thickness_cells:
+        raise ValueError(f"{thickness_cells} finest cells in z is not a multiple of 2^{levels}")
+    z, half = thickness_cells * h, 0.5 * box_diameters * diameter
+    out = [f"fluid.domain.upper=[{half}, {half}, {z}]", f"fluid.base_cells=[{n}, {n}, {nz}]",
+           f"structure.geometry.points=[[0, 0, 0], [0, 0, {z}]]", f"structure.geometry.element_length={z}"]
+    if levels:
+        out.append(f"fluid.refinement={{levels: {levels}, buffer_cells: {buffer_cells}}}")
+    return out
 
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -36,3 +36,29 @@ def fit_force(time, force, displacement_amplitude: float, frequency: float, dens
     (m_a, c, _), *_ = np.linalg.lstsq(basis, force[keep], rcond=None)
     scale = density * np.pi * diameter**2 / 4.0 * length
     return m_a / scale, c / (scale * omega)
+
+
+def discrete_stokes_layer_damping(delta_over_h: float, wall: str) -> float:
+    """The in-phase (dissipative) wall shear of Stokes' second problem on a uniform second-order grid, exact
+    in time, relative to the exact layer's, rho nu U / delta (delta = sqrt(2 nu / w)): what a body-fitted
+    grid would give for the damping of a layer delta/h cells thick, an independent yardstick for the
+    immersed boundary's (docs/fsi.md "The damping of a thin Stokes layer").
+
+    wall 'node': velocities at y = j h with u_0 = U on the wall, shear (u_1 - u_0)/h; wall 'face' (the MAC
+    grid's tangential velocity next to a wall face): velocities at y = (j + 1/2) h, ghost u_-1 = 2U - u_0,
+    shear 2 (u_0 - U)/h. The periodic state u_j = C lam^j solves i w u = nu (u_{j+1} - 2 u_j + u_{j-1})/h^2,
+    lam + 1/lam = 2 + 2 i (h/delta)^2, |lam| < 1."""
+    q = 1.0 / float(delta_over_h)
+    z = 2j * q * q
+    b = 2.0 + z
+    lam = 0.5 * (b - np.sqrt(b * b - 4.0))
+    if abs(lam) > 1.0:
+        lam = 1.0 / lam
+    if wall == "node":
+        shear = (1.0 - lam) / q                       # -(du/dy) delta / U
+    elif wall == "face":
+        c = 2.0 / (z + 3.0 - lam)                     # u_0 / U from the first cell's equation
+        shear = 2.0 * (1.0 - c) / q
+    else:
+        raise ValueError(f"wall must be 'node' or 'face', not {wall!r}")
+    return float(shear.real)                          # the exact layer's: Re((1 + i) U / delta) delta / U = 1

@@ -37,12 +37,13 @@ def test_refined_cylinder_gives_the_uniform_grids_added_mass_and_damping():
 
 def test_force_on_a_body_moving_across_regrids_has_no_jumps():
     # KC = pi (amplitude D / 2): the body travels 8 finest cells each way; regrid every 4 steps (or after
-    # 1.5 cells of travel) with a buffer of 3 cells, so the boxes follow it. Over the second period the
-    # largest second difference of the force at the steps right after a regrid is 1.17e-7 N, at the other
-    # steps 1.14e-7 N (the IB's own step-to-step variation as points cross cells; force amplitude ~3e-6 N):
-    # ratio 1.03 (0.96 before the interface fluxes were made conservative). Asserted: within 25 % of the
-    # other steps' largest, and no regrid jump above the largest step-to-step change.
-    case, structure, fluid = _cylinder(8, refined(8, buffer_cells=3, regrid_interval=4)
+    # 1.5 cells of travel) with a buffer of 3 cells and the surface band only (no vorticity band, which
+    # would keep the whole swept region refined), so the boxes follow it: 13 new grids, 6 in the second
+    # period. Over the second period the largest second difference of the force at the steps right after a
+    # regrid is 2.76e-7 N, at the other steps 4.00e-7 N (the IB's own step-to-step variation as points cross
+    # cells). Asserted: within 25 % of the other steps' largest, and no regrid jump above the largest
+    # step-to-step change.
+    case, structure, fluid = _cylinder(8, refined(8, buffer_cells=3, regrid_interval=4, vorticity_fraction=0)
                                        + ["structure.motion.amplitude=[0.01, 0, 0]"])
     fluid.initialize(structure.interface(), structure.initial_kinematics())
     dt = case["time"]["dt"]

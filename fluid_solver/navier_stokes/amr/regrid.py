@@ -1,7 +1,7 @@
 """The case's `refinement` section and the regrid driver: tags -> hierarchy -> numbering.
 
     refinement: {levels: 2, buffer_cells: 4, efficiency: 0.7, regrid_interval: 10,
-                 vorticity_threshold: null, max_box_size: null, min_box_size: 2}
+                 vorticity_threshold: null, vorticity_fraction: null, max_box_size: null, min_box_size: 2}
 
 `REFINEMENT_PROPERTIES` is the JSON-schema fragment for navier_stokes/schema.py (plain data, no heavy
 imports), with the defaults the loader fills in. `regrid` builds a hierarchy around the Lagrangian
@@ -27,6 +27,11 @@ REFINEMENT_PROPERTIES = {
                                        "buffer_cells finest cells since the last regrid, 1"},
     "vorticity_threshold": {"type": ["number", "null"], "minimum": 0, "default": None,
                             "description": "also refine where |vorticity| exceeds this, 1/s (null: surface only)"},
+    "vorticity_fraction": {"type": ["number", "null"], "minimum": 0, "maximum": 1, "default": None,
+                           "description": "also refine where |vorticity| exceeds this fraction of its largest value "
+                                          "on the grid: the viscous layer (0.05 reaches ~3 Stokes-layer "
+                                          "thicknesses, exp(-3)) and the vortical region around a body; default "
+                                          "(null) 0.05 around a no-slip immersed body, off otherwise; 0: off, 1"},
     "max_box_size": {"type": ["integer", "null"], "minimum": 4, "default": None,
                      "description": "longest side of a box, cells of the level being clustered (null: no limit)"},
     "regions": {"type": "array", "default": [],
@@ -50,6 +55,7 @@ class RefinementConfig:
     regrid_interval: int = 10
     regrid_fraction: float = 0.5
     vorticity_threshold: float | None = None
+    vorticity_fraction: float | None = None
     max_box_size: int | None = None
     min_box_size: int = 2
     regions: tuple = ()
