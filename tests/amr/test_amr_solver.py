@@ -294,3 +294,28 @@ def test_restart_brings_back_a_grid_that_followed_the_vorticity():
     again.step(0.005)
     for d in range(3):
         assert np.array_equal(s.u[d].getArray(), again.u[d].getArray())
+
+
+def test_a_regrid_keeps_a_grid_that_still_covers_every_tag():
+    from fluid_solver.navier_stokes.amr import boxes as bx
+    cfg = {"domain": {"lower": [0, 0, 0], "upper": [1.0, 1.0, 0.125]}, "base_cells": [16, 16, 2],
+           "boundaries": PERIODIC, "viscosity": 1e-3, "density": 1.0,
+           "initial_condition": {"type": "taylor_green", "amplitude": 1.0}, "refinement": {"levels": 1, "buffer_cells": 4}}
+    pair = np.array([[0.5, 0.5, 0.05], [0.62, 0.5, 0.05]])
+    pts = pair[:1]
+    s = NavierStokesSolver(cfg, points=pair)
+    grid = s.discretisation
+    s.step(0.005)
+    before = grid.hierarchy.levels[1].boxes.copy()
+    # one of the two points: its band lies inside the refined region, so the grid is kept, where the tags
+    # alone would have made smaller boxes
+    grid.points = pts
+    assert not np.array_equal(grid._make_hierarchy().levels[1].boxes, before)
+    assert not s.regrid(pts)
+    assert s.regrids == 0 and np.array_equal(grid.hierarchy.levels[1].boxes, before)
+    far = pts + [0.25, 0.25, 0.0]                            # the band leaves it: a new grid around the points
+    assert s.regrid(far)
+    assert grid.covers(grid._tags())
+    centre = np.floor((far[0] - grid.x0) / grid.hierarchy.levels[1].dx).astype(np.int64)
+    assert bx.contains_points(grid.hierarchy.levels[1].boxes, centre[None]).all()
+    assert not bx.contains_points(grid.hierarchy.levels[1].boxes, 2 * np.floor((pts - grid.x0) / grid.dx)).any()
