@@ -159,12 +159,15 @@ class NavierStokesParticipant(FluidSolver):
         if f_dt <= f_2h:
             log.info("%s; the time step resolves up to %.4g Hz (20 steps per period)", message, f_dt)
             return
+        h_dt = 0.5 * np.sqrt(s.nu / (np.pi * f_dt))
+        more = int(np.ceil(np.log2(h / h_dt)))
         log.warning("%s, but the time step resolves motions up to %.4g Hz (20 steps per period): above "
                     "%.4g Hz the viscous layer is thinner than 2 h and the damping comes out low (-11 %% at "
-                    "1.3 h, -19 %% at 0.9 h; docs/fsi.md). For a frequency f, refine near the body to "
-                    "h <= sqrt(nu/(pi f))/2 (fluid.refinement.levels), or use "
-                    "fluid.immersed_boundary.constraint: no_penetration (the high-Stokes-number limit: "
-                    "potential-flow added mass, no viscous damping)", message, f_dt, f_2h)
+                    "1.3 h, -19 %% at 0.9 h, as a second-order grid's layer: docs/fsi.md). For a frequency f, "
+                    "refine near the body to h <= sqrt(nu/(pi f))/2 (fluid.refinement.levels; at %.4g Hz "
+                    "h <= %.3g m, %d more level(s)), or use fluid.immersed_boundary.constraint: "
+                    "no_penetration (the high-Stokes-number limit: potential-flow added mass, no viscous "
+                    "damping)", message, f_dt, f_2h, f_dt, h_dt, more)
 
     def solve(self, kinematics: np.ndarray) -> np.ndarray:
         s = self.solver

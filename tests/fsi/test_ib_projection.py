@@ -96,6 +96,11 @@ def test_an_unresolved_stokes_layer_is_reported_at_start(beta, cells, warns, cap
     assert (records[0].levelname == "WARNING") == warns
     if warns:
         assert "fluid.refinement.levels" in records[0].getMessage()
+        # the levels that make h <= delta/2 at the time step's frequency 1/(20 dt): 1.25 f here, 3 levels
+        f_dt = 1.0 / (20.0 * case["time"]["dt"])
+        h_dt = 0.5 * np.sqrt((D * D * F / beta) / (np.pi * f_dt))
+        assert int(np.ceil(np.log2(h / h_dt))) == 3
+        assert f"h <= {h_dt:.3g} m, 3 more level(s)" in records[0].getMessage()
 
 
 def test_the_step_responds_to_the_interface_velocity_with_the_added_mass_operator():
