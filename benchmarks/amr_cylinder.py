@@ -36,10 +36,10 @@ from stokes_reference import fit_force, stokes_coefficients  # noqa: E402
 D, F, A, RHO = 0.02, 0.05, 2.0e-4, 1000.0
 
 
-def variant(beta, cells, steps, levels, thickness, periods):
+def variant(beta, cells, steps, levels, thickness, periods, sets=()):
     nu = D * D * F / beta
     extra = ["fluid.immersed_boundary={surface: generated}", f"fluid.viscosity={nu * RHO}",
-             *layer_overrides(cells, levels, thickness)]
+             *layer_overrides(cells, levels, thickness), *(sets if levels else ())]
     case, structure, fluid = cylinder_participant(cells, extra, steps)
     t0 = time.perf_counter()
     t, force = run_prescribed(fluid, structure, periods * steps, case["time"]["dt"])
@@ -53,7 +53,8 @@ def variant(beta, cells, steps, levels, thickness, periods):
             "us_per_leaf_cell_step": 1e6 * wall / (leaves * periods * steps),
             "C_a": float(ca), "damping": float(damping),
             "C_a_vs_exact": float(ca / ca_exact - 1), "damping_vs_exact": float(damping / damping_exact - 1),
-            "projection_iterations_per_step": float(np.mean(fluid._projection_iterations))}
+            "projection_iterations_per_step": float(np.mean(fluid._projection_iterations)),
+            "regrids": int(fluid.solver.regrids)}
 
 
 def main(argv=None):
@@ -63,10 +64,12 @@ def main(argv=None):
     ap.add_argument("--steps", type=int, default=80, help="steps per period")
     ap.add_argument("--levels", type=int, nargs="+", default=[1, 2])
     ap.add_argument("--periods", type=int, default=2, help="periods run (the fit takes the last)")
+    ap.add_argument("--set", action="append", default=[], help="key=value for the refined runs")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
     thickness = 2 ** max(args.levels + [1])
-    rows = [variant(args.beta, args.cells, args.steps, lv, thickness, args.periods) for lv in [0] + args.levels]
+    rows = [variant(args.beta, args.cells, args.steps, lv, thickness, args.periods, args.set)
+            for lv in [0] + args.levels]
     ref = rows[0]
     for r in rows:
         r["cells_ratio"] = r["leaf_cells"] / ref["leaf_cells"]

@@ -34,11 +34,13 @@ IMMERSED_BOUNDARY_PROPERTIES = {
     "projection_max_iterations": {"type": "integer", "minimum": 1, "default": 200,
                                   "description": "forcing projection: Krylov iterations per step (one "
                                                  "pressure solve each)"},
-    "projection_deflation": {"type": "boolean", "default": True,
+    "projection_deflation": {"type": ["boolean", "null"], "default": None,
                              "description": "on a refined grid (GMRES), the IB projection and the added-mass "
                                             "operator deflate the breathing modes, one per beam node (one "
-                                            "pressure solve each per grid; the spool: 28 instead of 106 "
-                                            "iterations, docs/fsi.md)"},
+                                            "pressure solve each per grid); default (null) true for "
+                                            "no_penetration (the spool: 28 instead of 106 iterations), false "
+                                            "for no_slip (the Stokes cylinder on 1 level: 10-18 instead of "
+                                            "5.4 per step; docs/fsi.md)"},
     "forcing_iterations": {"type": "integer", "minimum": 1, "default": 3,
                            "description": "forcing direct: multi-direct-forcing iterations per time step"},
     "kernel": {"enum": ["roma3", "peskin4"], "default": "roma3", "description": "regularised delta"},
@@ -82,6 +84,8 @@ def immersed_boundary_config(fluid: dict) -> dict:
     config.update(fluid.get("immersed_boundary") or {})
     if config.get("retraction") is None:
         config["retraction"] = RETRACTION_DEFAULT_H.get(config.get("constraint"), RETRACTION_DEFAULT_H["no_slip"])
+    if config.get("projection_deflation") is None:
+        config["projection_deflation"] = config.get("constraint") == "no_penetration"
     unknown = set(config) - set(_DEFAULTS)
     if unknown:
         raise ValueError(f"unknown immersed_boundary keys {sorted(unknown)}")
