@@ -15,8 +15,8 @@
 # forcing and Aitken; since then the step holds the constraint (the IB projection, docs/fsi.md), which costs
 # more per coupling iteration and takes IQN-ILS with the added-mass Jacobian. Measured with that (2 fluid
 # ranks, quiet machine): set-up with the Jacobian ~4 min; with the linear predictor 4 coupling iterations
-# per step at 16-18 s, with predictor: added_mass 3 per step (4 on the first three) at ~11 s: the 20 s run
-# takes ~6 h (docs/fsi.md).
+# per step at 16-18 s, with predictor: added_mass 3 per step (4 on the first three) at 8.4 s on an otherwise
+# idle machine (11-20 s beside other jobs): the 20 s run takes ~4.7 h (docs/fsi.md).
 case: spool_pluck_navier_stokes
 time: {dt: 0.01, end: 20.0}
 coupling:
