@@ -193,9 +193,9 @@ class CompositeGrid(ExplicitTermsCache):
         while f"amr_boxes{len(fine) + 1}" in arrays:
             fine.append(np.asarray(arrays[f"amr_boxes{len(fine) + 1}"], dtype=np.int64))
         h = AMRHierarchy.from_boxes(self.x0, self.x1, base, fine, periodic, n_ranks=self.size)
-        for lev in h.levels[1:]:
-            order = np.asarray(arrays[f"amr_ranks{lev.index}"], dtype=np.int64)
-            lev.boxes, lev.ranks = bx.as_boxes(fine[lev.index - 1]), order
+        for lev in h.levels[1:]:     # the saved order and owners, not a new balance (a restart has the same ranks)
+            lev.boxes = bx.as_boxes(fine[lev.index - 1])
+            lev.ranks = np.asarray(arrays[f"amr_ranks{lev.index}"], dtype=np.int64)
         self.destroy()
         self.hierarchy = h
         self._assemble()
