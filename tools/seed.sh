@@ -3,8 +3,9 @@
 # (cases/spool_pluck_navier_stokes.yaml, 20 s, 2000 steps, 2 fluid ranks) -- run to its end or resumed from
 # its latest checkpoint, then the frequency table. HOURS on 2 cores: the progress line shows the ETA.
 # Interrupt it any time (Ctrl-C, SIGTERM): the next `make seed` continues from the last checkpoint (every 25
-# steps; a final one only if the solvers answer within 2 s, not in the middle of a ~4 s coupling iteration). Arguments go to `fsi run` (e.g. --set output.checkpoint_interval=50: output keys may
-# change between the run and its resumption, physics keys may not).
+# steps; a final one only if the solvers answer within 2 s, not in the middle of a ~4 s coupling iteration).
+# Arguments go to `fsi run` (e.g. --set output.checkpoint_interval=50: output keys may change between the run
+# and its resumption, physics keys may not).
 #   1. vacuum modes of the structure                         fsi modes
 #   2. wet modes with DNV strip theory (C_a with the seabed) fsi modes --wet   (the strip-theory column)
 #      and with the Navier-Stokes added-mass operator         fsi modes --wet   (the wet eigen-analysis column)

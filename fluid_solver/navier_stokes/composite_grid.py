@@ -100,11 +100,13 @@ def viscous_layer_fraction(config: dict) -> float | None:
     """The effective refinement.vorticity_fraction of a fluid section: its value (0: off), or by default
     VISCOUS_LAYER_FRACTION around a no-slip immersed body (a no-penetration body has no viscous layer to
     follow), None without refinement or body."""
+    from ..immersed_boundary.case_setup import immersed_boundary_config
+
     ref = config.get("refinement") or {}
     fraction = ref.get("vorticity_fraction")
     if fraction is None:
-        ib = config.get("immersed_boundary")
-        if not ref.get("levels") or ib is None or ib.get("constraint", "no_slip") != "no_slip":
+        if (not ref.get("levels") or config.get("immersed_boundary") is None
+                or immersed_boundary_config(config)["constraint"] != "no_slip"):
             return None
         fraction = VISCOUS_LAYER_FRACTION
     return float(fraction) if fraction > 0 else None
@@ -135,12 +137,12 @@ class CompositeGrid(ExplicitTermsCache):
         self._assemble()
 
     # -- hierarchy ---------------------------------------------------------------------------------------
-    def _make_hierarchy(self, u=None, tags=None):
-        """The hierarchy from `tags` (default: `_tags(u)`)."""
+    def _make_hierarchy(self, tags=None):
+        """The hierarchy from `tags` (default: `_tags()`, the points and regions)."""
         ref = self.refinement
         base = np.asarray(self.config["base_cells"], dtype=np.int64)
         periodic = tuple(self.bounds.periodic)
-        tags = self._tags(u) if tags is None else tags
+        tags = self._tags() if tags is None else tags
         if ref.levels == 0 or not any(t.shape[0] for t in tags):
             return AMRHierarchy.from_boxes(self.x0, self.x1, base, [], periodic, n_ranks=self.size)
         return build_hierarchy(self.x0, self.x1, base, tags, ref.efficiency, periodic, self.size,

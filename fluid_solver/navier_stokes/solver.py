@@ -340,9 +340,7 @@ class NavierStokesSolver:
         transfer = self.discretisation.regrid(self.u, points, half_support, move_state=state is not None)
         if transfer is None:
             return False
-        self._destroy_helmholtz()
-        self._destroy_vectors()
-        self._allocate_vectors()
+        self._new_grid_vectors()
         if state is None:
             # before the first step the state is the initial condition: set it on the new grid exactly
             self._set_initial_condition(self.config["initial_condition"])
@@ -365,6 +363,12 @@ class NavierStokesSolver:
         self._after_regrid({"divergence_before": div_before, "divergence_transferred": div_after,
                             "projected": projected, "divergence_after": self.max_divergence()})
         return True
+
+    def _new_grid_vectors(self) -> None:
+        """Vectors and Helmholtz solvers for the discretisation's new grid (its old ones are gone)."""
+        self._destroy_helmholtz()
+        self._destroy_vectors()
+        self._allocate_vectors()
 
     def _after_regrid(self, info: dict) -> None:
         from .probes import Probes
@@ -442,9 +446,7 @@ class NavierStokesSolver:
         if "amr_boxes1" in arrays:
             points = np.array(arrays["amr_points"]) if "amr_points" in arrays else None
             self.discretisation.adopt_boxes(arrays, points)
-            self._destroy_helmholtz()
-            self._destroy_vectors()
-            self._allocate_vectors()
+            self._new_grid_vectors()
             self._after_regrid({"initial": True, "divergence_after": 0.0})     # the state follows
         elif "amr_points" in arrays:          # a checkpoint from before the boxes were saved
             self.regrid(np.array(arrays["amr_points"]))
