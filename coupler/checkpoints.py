@@ -107,7 +107,7 @@ def select(path, case) -> tuple[Path, dict, list[str]]:
         state = None
         if problem is None:
             try:
-                state = read_coupler_state(folder, case)
+                state = read_coupler_state(folder, case, notes)
             except _Corrupt as exc:
                 problem = str(exc)
         if problem is None:
@@ -120,16 +120,32 @@ def select(path, case) -> tuple[Path, dict, list[str]]:
     raise CaseError(f"--restart {path}: no usable checkpoint: " + "; ".join(problems))
 
 
+def physics_differences(stored: dict, data: dict) -> tuple[list[str], str]:
+    """(the differences between a checkpoint's physics and a case's, a note on keys the checkpoint predates).
+    A checkpoint written before a key existed, or before null defaults were recorded as the values they
+    resolve to, has the key absent or null: that is compatible when the case leaves the key at its default
+    too, and the note says which keys and the values now used."""
+    from coupler.results import physics, physics_diff
+
+    current, as_written = physics(data), physics(data, effective=False)
+    older = sorted(k for k in current if stored.get(k) is None and as_written.get(k) is None
+                   and (k not in stored or current[k] is not None))
+    note = (f"the checkpoint does not record {', '.join(older)} (written by an older fsi); the case leaves "
+            f"them at their defaults ({', '.join(f'{k} = {current[k]!r}' for k in older)})" if older else "")
+    return physics_diff({**stored, **{k: current[k] for k in older}}, current), note
+
+
 class _Corrupt(Exception):
     """A checkpoint file that cannot be read (as opposed to one that does not fit the case: CaseError)."""
 
 
-def read_coupler_state(folder: Path, case) -> dict:
+def read_coupler_state(folder: Path, case, notes: list[str] | None = None) -> dict:
     """The coupler's state of a checkpoint, checked against the case (physics, dt, ranks, end time, the
     history it continues). Only files this program wrote are unpickled (after their checksum held): a
     checkpoint folder is as trusted as the results folder."""
-    from coupler.results import history_extent, physics, physics_diff
+    from coupler.results import history_extent
 
+    notes = [] if notes is None else notes
     try:
         with open(folder / STATE_FILE, "rb") as f:
             state = pickle.load(f)
@@ -141,7 +157,9 @@ def read_coupler_state(folder: Path, case) -> dict:
     except (OSError, ValueError):
         stored = None
     if stored:
-        differences = physics_diff(stored, physics(case.data))
+        differences, older = physics_differences(stored, case.data)
+        if older:
+            notes.append(f"fsi: --restart {folder}: {older}")
         if differences:
             raise CaseError(f"--restart {folder}: the case's physics differs from the checkpoint's (only output "
                             f"and time.end may change): " + "; ".join(differences))

@@ -1,7 +1,8 @@
 """Which solvers exist for each role, found through the solver packages' own registries.
 
 The coupler never imports solver numerics: a registry entry names, as "module:attribute" strings, the
-solver's JSON schema, its optional semantic `check(case)`, its factory `build(context)` and optionally its
+solver's JSON schema, its optional semantic `check(case)`, its optional `effective(section)` (the values its
+null defaults resolve to, as {dotted key: value}), its factory `build(context)` and optionally its
 class (for capability checks before a launch); the schema (plain data) and the class are imported here, the
 factory only in the solver's own process. `"serial": True` marks a solver that runs on exactly one rank.
 """
@@ -39,6 +40,13 @@ def solver_check(role: str, name: str, case) -> None:
         check = getattr(importlib.import_module(module), attr, None)
         if check is not None:
             check(case)
+
+
+def solver_effective(role: str, name: str, section: dict) -> dict:
+    """{dotted key within the section: value used} for keys whose null default the solver resolves from
+    other keys; {} for solvers without an `effective` entry or an unknown solver."""
+    ref = _entries(role).get(name, {}).get("effective")
+    return _resolve(ref)(section) if ref else {}
 
 
 def solver_class(role: str, name: str):

@@ -9,8 +9,9 @@
 * `claim`: a folder that holds another case's results (its `case.yaml` has another case name or other
   physics) or results of unknown origin is refused unless `--force`, which empties it first.
 * `physics`: the keys of a case that determine the computed solution (everything but the output section,
-  the name and description, time.end, rank counts and the coupling timeouts), flattened to dotted keys;
-  checkpoints store them and a restart with other physics is refused.
+  the name and description, time.end, rank counts and the coupling timeouts), flattened to dotted keys, a
+  null default as the value the solver resolves it to (the registry's `effective`); checkpoints store them
+  and a restart with other physics is refused.
 * `history_extent`: rows and last time of `history.h5`, whatever state the folder is in (never raises).
 """
 from __future__ import annotations
@@ -37,8 +38,9 @@ NOT_PHYSICS = {("case",), ("description",), ("output",), ("time", "end"), ("flui
                ("coupling", "solve_timeout_s")}
 
 
-def physics(data: dict) -> dict:
-    """{dotted key: value} of the case's physics (see the module text)."""
+def physics(data: dict, effective: bool = True) -> dict:
+    """{dotted key: value} of the case's physics (see the module text); `effective=False`: null defaults
+    as null."""
     out = {}
 
     def walk(node, path):
@@ -51,6 +53,15 @@ def physics(data: dict) -> dict:
             out[".".join(path)] = node
 
     walk(data, ())
+    if not effective:
+        return out
+    from coupler import registry  # local import: the registry imports solver schema modules lazily
+
+    for role in ("fluid", "structure"):
+        section = data.get(role)
+        if isinstance(section, dict) and isinstance(section.get("solver"), str):
+            out.update({f"{role}.{k}": v for k, v in
+                        registry.solver_effective(role, section["solver"], section).items()})
     return out
 
 

@@ -2,6 +2,7 @@
 SOLVERS = {
     "navier_stokes": {"schema": "fluid_solver.navier_stokes.schema:SCHEMA",
                       "check": "fluid_solver.navier_stokes.schema:check",
+                      "effective": "fluid_solver.navier_stokes.schema:effective",
                       "build": "fluid_solver.navier_stokes.participant:build",
                       "class": "fluid_solver.navier_stokes.participant:NavierStokesParticipant"},
     "strip_theory": {"schema": "fluid_solver.standins.schema:STRIP_THEORY",

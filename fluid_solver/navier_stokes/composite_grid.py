@@ -46,6 +46,7 @@ from .explicit_terms import ExplicitTermsCache
 from .initial_conditions import initial_state
 from .linear_solvers import KrylovSolver
 from .operators import petsc_matrix, poisson_operator
+from .schema import viscous_layer_fraction
 
 log = logging.getLogger(__name__)
 
@@ -89,27 +90,6 @@ class GridTransfer(NamedTuple):
     state is not moved (before the first step: the stepper sets the initial condition again)."""
     faces: Callable | None
     cells: Callable | None
-
-
-#: refinement.vorticity_fraction around a no-slip immersed body by default: |omega| of a Stokes layer
-#: decays as exp(-y / delta), so 0.05 of the peak tags about 3 delta (docs/fsi.md "Refinement that follows")
-VISCOUS_LAYER_FRACTION = 0.05
-
-
-def viscous_layer_fraction(config: dict) -> float | None:
-    """The effective refinement.vorticity_fraction of a fluid section: its value (0: off), or by default
-    VISCOUS_LAYER_FRACTION around a no-slip immersed body (a no-penetration body has no viscous layer to
-    follow), None without refinement or body."""
-    from ..immersed_boundary.case_setup import immersed_boundary_config
-
-    ref = config.get("refinement") or {}
-    fraction = ref.get("vorticity_fraction")
-    if fraction is None:
-        if (not ref.get("levels") or config.get("immersed_boundary") is None
-                or immersed_boundary_config(config)["constraint"] != "no_slip"):
-            return None
-        fraction = VISCOUS_LAYER_FRACTION
-    return float(fraction) if fraction > 0 else None
 
 
 class CompositeGrid(ExplicitTermsCache):

@@ -128,6 +128,39 @@ def __getattr__(name):
     raise AttributeError(name)
 
 
+#: refinement.vorticity_fraction around a no-slip immersed body by default: |omega| of a Stokes layer
+#: decays as exp(-y / delta), so 0.05 of the peak tags about 3 delta (docs/fsi.md "Refinement that follows")
+VISCOUS_LAYER_FRACTION = 0.05
+
+
+def viscous_layer_fraction(config: dict) -> float | None:
+    """The effective refinement.vorticity_fraction of a fluid section: its value (0: off), or by default
+    VISCOUS_LAYER_FRACTION around a no-slip immersed body (a no-penetration body has no viscous layer to
+    follow), None without refinement or body."""
+    from ..immersed_boundary.case_setup import immersed_boundary_config
+
+    ref = config.get("refinement") or {}
+    fraction = ref.get("vorticity_fraction")
+    if fraction is None:
+        if (not ref.get("levels") or config.get("immersed_boundary") is None
+                or immersed_boundary_config(config)["constraint"] != "no_slip"):
+            return None
+        fraction = VISCOUS_LAYER_FRACTION
+    return float(fraction) if fraction > 0 else None
+
+
+def effective(fluid: dict) -> dict:
+    """{dotted key in the fluid section: the value the solver uses} for the keys whose default (null) is
+    resolved from other keys, so a checkpoint or results folder records what ran, not "null"."""
+    from ..immersed_boundary.case_setup import immersed_boundary_config
+
+    out = {"refinement.vorticity_fraction": viscous_layer_fraction(fluid)}
+    if fluid.get("immersed_boundary") is not None:
+        ib = immersed_boundary_config(fluid)
+        out.update({f"immersed_boundary.{k}": ib[k] for k in ("retraction", "projection_deflation")})
+    return out
+
+
 def check(case) -> None:
     """Semantic checks the schema cannot express (raises coupler.case.CaseInputError)."""
     from coupler.case import CaseInputError

@@ -262,7 +262,7 @@ def test_vorticity_fraction_tags_the_same_cells_as_that_fraction_of_the_peak_as_
 
 
 def test_viscous_layer_fraction_defaults_on_around_a_no_slip_body_only():
-    from fluid_solver.navier_stokes.composite_grid import VISCOUS_LAYER_FRACTION, viscous_layer_fraction
+    from fluid_solver.navier_stokes.schema import VISCOUS_LAYER_FRACTION, viscous_layer_fraction
     refined = {"refinement": {"levels": 2}}
     assert viscous_layer_fraction({**refined, "immersed_boundary": {"surface": "generated"}}) == VISCOUS_LAYER_FRACTION
     assert viscous_layer_fraction({**refined, "immersed_boundary": {"constraint": "no_slip"}}) == VISCOUS_LAYER_FRACTION
