@@ -17,10 +17,26 @@ points (ForcePatches) makes the Galerkin system R* A R z = R* b well-posed; conj
 """
 from __future__ import annotations
 
+from contextlib import contextmanager
+
 import numpy as np
 
 #: pressure-solve tolerance inside the constrained solve, relative to its own tolerance
 PRESSURE_RTOL_FACTOR = 1.0e-2
+
+
+@contextmanager
+def _relative_tolerance(ksp, rtol: float | None):
+    """A PETSc KSP's relative tolerance set to rtol for the block (None: left as it is)."""
+    if rtol is None:
+        yield
+        return
+    saved = ksp.getTolerances()
+    ksp.setTolerances(rtol=rtol)
+    try:
+        yield
+    finally:
+        ksp.setTolerances(*saved)
 
 
 class ForcePatches:
@@ -159,23 +175,19 @@ class ConstrainedProjection:
             grid.D_proj[d].multAdd(vecs[d], self._rhs, self._rhs)
         self._rhs.scale(-1.0)
         self._phi.set(0.0)
-        ksp = grid.pressure_ksp.ksp
-        saved = ksp.getTolerances()
-        ksp.setTolerances(rtol=inner_rtol)
-        try:
+        with _relative_tolerance(grid.pressure_ksp.ksp, inner_rtol):
             grid.pressure_ksp.solve(self._rhs, self._phi)
-        finally:
-            ksp.setTolerances(*saved)
         self.solves += 1
         self.pressure_iterations += grid.pressure_ksp.iterations
         for d in range(3):
             grid.G[d].mult(self._phi, self._tmp[d])
             vecs[d].axpy(-1.0, self._tmp[d])
 
-    def correction(self, x: np.ndarray, diffusion=None) -> list:
+    def correction(self, x: np.ndarray, diffusion=None, inner_rtol: float | None = None) -> list:
         """The velocity change of point unknowns x on the owned faces (three flat arrays): S C^T x, or
         H^-1 S C^T x with diffusion = the stepper's three Helmholtz KrylovSolvers (the force inside the
-        implicit viscous step)."""
+        implicit viscous step), solved to their own tolerance, or to relative inner_rtol inside the Krylov
+        iteration (see `inner_rtol`: an error in applying A there is an error like the pressure's)."""
         spread = self.spread(x)
         if diffusion is None:
             return spread
@@ -183,14 +195,16 @@ class ConstrainedProjection:
         for d in range(3):
             self._tmp[d].setArray(spread[d])
             self._vec[d].set(0.0)
-            diffusion[d].solve(self._tmp[d], self._vec[d], warm_start=False)
+            with _relative_tolerance(diffusion[d].ksp, inner_rtol):
+                diffusion[d].solve(self._tmp[d], self._vec[d], warm_start=False)
             out.append(self._vec[d].getArray(readonly=True).copy())
         return out
 
     def apply(self, x: np.ndarray, base=None, diffusion=None, inner_rtol: float | None = None) -> np.ndarray:
         """C J P (base + S C^T x) for point unknowns x (base: three Vecs, default 0); with `diffusion`
-        (see `correction`) C J P (base + H^-1 S C^T x); inner_rtol: the pressure solve's (see `project`)."""
-        change = self.correction(x, diffusion)
+        (see `correction`) C J P (base + H^-1 S C^T x); inner_rtol: the pressure solve's (see `project`) and
+        the Helmholtz solves' (None: theirs)."""
+        change = self.correction(x, diffusion, inner_rtol)
         for d in range(3):
             if base is None:
                 self._vec[d].setArray(change[d])
