@@ -130,8 +130,8 @@ def physics_differences(stored: dict, data: dict) -> tuple[list[str], str]:
     current, as_written = physics(data), physics(data, effective=False)
     older = sorted(k for k in current if stored.get(k) is None and as_written.get(k) is None
                    and (k not in stored or current[k] is not None))
-    note = (f"the checkpoint does not record {', '.join(older)} (written by an older fsi); the case leaves "
-            f"them at their defaults ({', '.join(f'{k} = {current[k]!r}' for k in older)})" if older else "")
+    note = (f"the checkpoint (written by an older fsi) has no resolved value of {', '.join(older)}; the case "
+            f"leaves them at their defaults ({', '.join(f'{k} = {current[k]!r}' for k in older)})" if older else "")
     return physics_diff({**stored, **{k: current[k] for k in older}}, current), note
 
 
