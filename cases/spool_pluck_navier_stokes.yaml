@@ -16,7 +16,8 @@
 # more per coupling iteration and takes IQN-ILS with the added-mass Jacobian. Measured with that (2 fluid
 # ranks, quiet machine): set-up with the Jacobian ~4 min; with the linear predictor 4 coupling iterations
 # per step at 16-18 s, with predictor: added_mass 3 per step (4 on the first three) at 8.4 s on an otherwise
-# idle machine (11-20 s beside other jobs): the 20 s run takes ~4.7 h (docs/fsi.md).
+# idle machine (11-20 s beside other jobs). The 20 s run (make seed) took 6.25 h in four segments, 2.65
+# coupling iterations per step; 7.3-9.4 s per step alone, i.e. 4.1-5.2 h (README, "The seed experiment").
 case: spool_pluck_navier_stokes
 time: {dt: 0.01, end: 20.0}
 coupling:
