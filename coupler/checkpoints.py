@@ -139,13 +139,13 @@ class _Corrupt(Exception):
     """A checkpoint file that cannot be read (as opposed to one that does not fit the case: CaseError)."""
 
 
-def read_coupler_state(folder: Path, case, notes: list[str] | None = None) -> dict:
+def read_coupler_state(folder: Path, case, notes: list[str]) -> dict:
     """The coupler's state of a checkpoint, checked against the case (physics, dt, ranks, end time, the
-    history it continues). Only files this program wrote are unpickled (after their checksum held): a
-    checkpoint folder is as trusted as the results folder."""
+    history it continues; a note on keys an older fsi did not record goes to `notes`). Only files this
+    program wrote are unpickled (after their checksum held): a checkpoint folder is as trusted as the
+    results folder."""
     from coupler.results import history_extent
 
-    notes = [] if notes is None else notes
     try:
         with open(folder / STATE_FILE, "rb") as f:
             state = pickle.load(f)

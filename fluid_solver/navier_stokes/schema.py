@@ -155,9 +155,8 @@ def effective(fluid: dict) -> dict:
     from ..immersed_boundary.case_setup import immersed_boundary_config
 
     out = {"refinement.vorticity_fraction": viscous_layer_fraction(fluid)}
-    if fluid.get("immersed_boundary") is not None:
-        ib = immersed_boundary_config(fluid)
-        out.update({f"immersed_boundary.{k}": ib[k] for k in ("retraction", "projection_deflation")})
+    if fluid.get("immersed_boundary") is not None:       # the one place its defaults are resolved
+        out.update({f"immersed_boundary.{k}": v for k, v in immersed_boundary_config(fluid).items()})
     return out
 
 
