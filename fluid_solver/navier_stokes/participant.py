@@ -28,6 +28,7 @@ schema and the semantic checks of the section are in schema.py.
 from __future__ import annotations
 
 import logging
+import time
 from pathlib import Path
 
 import numpy as np
@@ -178,9 +179,16 @@ class NavierStokesParticipant(FluidSolver):
             self._stepped = True
             return np.zeros((self.n_nodes, LOADS_WIDTH))
         kin = np.array(kinematics, dtype=np.float64).reshape(-1, 12)
+        started, timers = time.perf_counter(), dict(s.timers)
         self.body.move(kin)
         s.step(self.dt)
         self.forcing.step_taken(s)
+        if self.forcing.method == "projection":       # the iteration log: where a coupling iteration's time goes
+            log.info("fluid step %d: IB projection %d Krylov iterations, wall %.2f s (forcing %.2f s, pressure "
+                     "solve %.2f s, advection %.2f s)", s.steps, self.forcing.last_iterations,
+                     time.perf_counter() - started, s.timers["forcing"] - timers["forcing"],
+                     s.timers["pressure_solve"] - timers["pressure_solve"],
+                     s.timers["advection"] - timers["advection"])
         self._stepped = True
         self._kin_trial = kin
         rates = s.last_coefficients.derivative(kin, self._kin_now, self._kin_prev)

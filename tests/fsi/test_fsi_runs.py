@@ -89,3 +89,17 @@ def test_refined_cylinder_through_fsi_run_on_two_fluid_ranks(tmp_path):
     assert len(steps) == 3                                   # t = 0, step 5, step 10
     levels = {g.find("Information[@Name='level']").get("Value") for g in steps[-1].findall("Grid")}
     assert levels == {"0", "1"}, levels                      # leaf boxes of both levels
+    # the fluid's iteration log (one line per coupling iteration, read by benchmarks/spool_coupled_iteration.py)
+    rows = coupled_iteration_benchmark().parse((tmp_path / "two" / "log.txt").read_text())
+    assert len(rows) == int(two["coupling/iterations"].sum()) and rows[-1]["step"] == 10
+    assert all(r["wall"] > 0 and r["krylov"] >= 0 for r in rows)
+
+
+def coupled_iteration_benchmark():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("spool_coupled_iteration",
+                                                  ROOT / "benchmarks" / "spool_coupled_iteration.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
