@@ -11,7 +11,9 @@ cells thick in z (periodic; the flow is 2D), so the uniform and the refined runs
 their cells are cubes. The refinement keys are the defaults (the surface band plus the viscous layer's
 vorticity fraction). Prints one row per grid and the ratios to the uniform run; issue 12 asks for <= 1.5x the
 uniform cost per leaf cell and step and <= 0.4x its wall time at equal accuracy (C_a within 1 %, damping
-within 3 % of the uniform run).
+within 3 % of the uniform run). The cost per leaf cell and step is the stepping's (begin_step, solve, commit,
+with the regrids during the run); the wall time adds the set-up (the participant's construction and
+initialize: the grid, the first one around the body, its operators and multigrid), printed apart.
 """
 from __future__ import annotations
 
@@ -40,17 +42,21 @@ def variant(beta, cells, steps, levels, thickness, periods, sets=()):
     nu = D * D * F / beta
     extra = ["fluid.immersed_boundary={surface: generated}", f"fluid.viscosity={nu * RHO}",
              *layer_overrides(cells, levels, thickness), *(sets if levels else ())]
-    case, structure, fluid = cylinder_participant(cells, extra, steps)
     t0 = time.perf_counter()
-    t, force = run_prescribed(fluid, structure, periods * steps, case["time"]["dt"])
-    wall = time.perf_counter() - t0
+    case, structure, fluid = cylinder_participant(cells, extra, steps)
+    fluid.initialize(structure.interface(), structure.initial_kinematics())     # the grid, once per run
+    t1 = time.perf_counter()
+    t, force = run_prescribed(fluid, structure, periods * steps, case["time"]["dt"], initialize=False)
+    t2 = time.perf_counter()
+    setup, stepping = t1 - t0, t2 - t1
     length = case["structure"]["geometry"]["points"][1][2]
     ca, damping = fit_force(t, force[:, 0], A, F, RHO, D, length, periods_skipped=periods - 1)
     ca_exact, damping_exact = stokes_coefficients(D, F, nu)
     grid = fluid.solver.discretisation
     leaves = int(grid.cell_counts()["cells"])
-    return {"levels": levels, "leaf_cells": leaves, "wall_s": round(wall, 2),
-            "us_per_leaf_cell_step": 1e6 * wall / (leaves * periods * steps),
+    return {"levels": levels, "leaf_cells": leaves, "wall_s": round(setup + stepping, 2),
+            "setup_s": round(setup, 2), "steps_s": round(stepping, 2),
+            "us_per_leaf_cell_step": 1e6 * stepping / (leaves * periods * steps),
             "C_a": float(ca), "damping": float(damping),
             "C_a_vs_exact": float(ca / ca_exact - 1), "damping_vs_exact": float(damping / damping_exact - 1),
             "projection_iterations_per_step": float(np.mean(fluid._projection_iterations)),
@@ -87,10 +93,10 @@ def main(argv=None):
           f"(delta/h = {D / np.sqrt(np.pi * args.beta) / h:.2f}), {args.steps} steps per period "
           f"(nu dt/h^2 = {nu / (F * args.steps) / h**2:.3f}), {args.periods} periods, {thickness} finest cells in z; "
           f"load average {os.getloadavg()[0]:.2f}")
-    print("levels  leaf cells  cells/uniform  wall [s]  wall/uniform  us/(leaf cell step)  cost/uniform  "
-          "IB its/step  C_a vs exact  vs uniform  damping vs exact  vs uniform")
+    print("levels  leaf cells  cells/uniform  set-up [s]  wall [s]  wall/uniform  us/(leaf cell step)  "
+          "cost/uniform  IB its/step  C_a vs exact  vs uniform  damping vs exact  vs uniform")
     for r in rows:
-        print(f"{r['levels']:6d}  {r['leaf_cells']:10d}  {r['cells_ratio']:13.3f}  {r['wall_s']:8.1f}  "
+        print(f"{r['levels']:6d}  {r['leaf_cells']:10d}  {r['cells_ratio']:13.3f}  {r['setup_s']:10.1f}  {r['wall_s']:8.1f}  "
               f"{r['wall_ratio']:12.3f}  {r['us_per_leaf_cell_step']:19.1f}  {r['cost_ratio']:12.2f}  "
               f"{r['projection_iterations_per_step']:11.1f}  {100 * r['C_a_vs_exact']:+11.2f} %  "
               f"{100 * r['C_a_vs_uniform']:+8.2f} %  {100 * r['damping_vs_exact']:+15.2f} %  "

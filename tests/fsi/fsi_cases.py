@@ -32,10 +32,11 @@ DIRECT_FORCING = ["fluid.immersed_boundary.forcing=direct", "fluid.immersed_boun
                   "fluid.immersed_boundary.retraction=0.3", "fluid.immersed_boundary.viscous_forcing=explicit"]
 
 
-def run_prescribed(participant, structure, steps: int, dt: float):
+def run_prescribed(participant, structure, steps: int, dt: float, initialize: bool = True):
     """Drive a fluid participant with a prescribed structure, one solve per step; returns times (n,) and
-    total forces (n, 3) [N]."""
-    participant.initialize(structure.interface(), structure.initial_kinematics())
+    total forces (n, 3) [N]. initialize False: the caller has initialised the participant."""
+    if initialize:
+        participant.initialize(structure.interface(), structure.initial_kinematics())
     times, forces = [], []
     for step in range(steps):
         t = step * dt
