@@ -226,15 +226,24 @@ class FaceValues:
         """(W, k) stacking, for each offset (3,) in `offsets`, the values of component c at face index
         f + offset (level of f) for every owned face f of component d: rows block j = offset j."""
         start, levels, idx = self.owned(d, rank)
-        Ws, ks = [], []
-        for off in offsets:
-            def build(l, sel, off=np.asarray(off, dtype=np.int64)):
-                return self.matrix(l, c, idx[sel] + off[None])
-            W, k = self.by_level(levels, build)
-            if W is None:
-                W = sp.csr_matrix((0, self.mac.n_faces(c)))
-            Ws.append(W); ks.append(k)
-        return sp.vstack(Ws, format="csr"), np.concatenate(ks)
+        offsets = np.asarray(offsets, dtype=np.int64).reshape(-1, 3)
+        n = levels.size
+        # one query per level for all offsets at once: neighbouring faces' stencils overlap, so the
+        # recursion's de-duplication solves each face once (measured: the advection matrices of the 1-level
+        # Stokes cylinder in 0.09 s instead of 0.47 s)
+        blocks, rows, consts = [], [], np.zeros(offsets.shape[0] * n)
+        for l in np.unique(levels):
+            sel = np.nonzero(levels == l)[0]
+            W, k = self.matrix(int(l), c, (idx[sel][None, :, :] + offsets[:, None, :]).reshape(-1, 3))
+            at = (np.arange(offsets.shape[0])[:, None] * n + sel[None, :]).ravel()    # offset-major rows
+            blocks.append(W); rows.append(at)
+            consts[at] = k
+        if not blocks:
+            return sp.csr_matrix((0, self.mac.n_faces(c))), consts
+        perm = np.concatenate(rows)
+        inverse = np.empty_like(perm)
+        inverse[perm] = np.arange(perm.size)
+        return sp.vstack(blocks, format="csr")[inverse], consts
 
     def cell_average(self, d: int, rank: int | None = None):
         """(A (owned leaf cells x faces of d), k): cell-centred u_d = mean of the cell's two faces along d."""

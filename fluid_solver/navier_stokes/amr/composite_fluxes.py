@@ -185,13 +185,26 @@ def laplacian(fv, fluxes: InterfaceFluxes, d: int, rank: int | None = None):
         W, k = fv.by_level(lv, build)
         return (sp.csr_matrix((0, n_all)) if W is None else W), k
 
+    # the gradient fluxes of every owned face: the faces' own values once and their six neighbours in one
+    # query (the recursion shares their stencils; measured: the Laplacians of a regrid 2x faster)
+    steps = [(e, s) for e in range(3) for s in (1, -1)]
+    neighbours, k_neighbours = fv.neighbour_matrix(d, d, [tuple(s * _unit(e)) for e, s in steps], rank)
+    own, k_own = fv.by_level(levels, lambda l, sel: fv.matrix(l, d, idx[sel]))
+    own = sp.csr_matrix((0, n_all)) if own is None else own
+
+    def face_gradient_flux(e, s):
+        """gradient_flux(levels, idx, e, s) from the shared values."""
+        block = slice(steps.index((e, s)) * n_own, (steps.index((e, s)) + 1) * n_own)
+        scale = s / dx[levels, e]
+        return sp.diags(scale) @ (neighbours[block] - own), scale * (k_neighbours[block] - k_own)
+
     fc = mac.faces[d]
     L = sp.csr_matrix((n_own, n_all))
     b = np.zeros(n_own)
     for e in range(3):
         length = dx[levels, e] * (fluxes.length if e == d else 1.0)
         for s in (1, -1):
-            W, k = gradient_flux(levels, idx, e, s)
+            W, k = face_gradient_flux(e, s)
             if e == d:                                      # stretched CVs: the coarse-spacing gradient
                 rows = fluxes.stretch[s]
                 if rows.size:
