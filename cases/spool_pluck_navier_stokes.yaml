@@ -17,7 +17,8 @@
 # ranks, quiet machine): set-up with the Jacobian ~4 min; with the linear predictor 4 coupling iterations
 # per step at 16-18 s, with predictor: added_mass 3 per step (4 on the first three) at 8.4 s on an otherwise
 # idle machine (11-20 s beside other jobs). The 20 s run (make seed) took 6.25 h in four segments, 2.65
-# coupling iterations per step; 7.3-9.4 s per step alone, i.e. 4.1-5.2 h (README, "The seed experiment").
+# coupling iterations per step; alone 8.8 s per step early in the pluck and 6.2 s late (benchmarks/
+# spool_coupled_iteration.py), i.e. 3.4-4.9 h (README, "The seed experiment").
 case: spool_pluck_navier_stokes
 time: {dt: 0.01, end: 20.0}
 coupling:
