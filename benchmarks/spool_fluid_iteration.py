@@ -20,7 +20,9 @@ Phases per coupling iteration (mean over the timed iterations, the slowest rank'
   immersed boundary body.move (points, J/S updates), the forcing hook without its KSP solves, loads
   advection         explicit fluxes (solver.timers["advection"]: explicit state, CFL, fluxes)
   glue              everything else of the iteration (restore, right-hand sides, projection mat-vecs, ...)
-The target is 0.6 s per iteration on 2 ranks (issue 13). CPU time per rank is printed next to the wall
+The target is 0.6 s per iteration on 2 ranks (issue 13). The fixed-relaxation loop moves the body far more
+between iterations than the coupled run does (its later tries cost 20 and 17 Krylov iterations here, 0-3
+there): benchmarks/spool_coupled_iteration.py measures the coupled run's own iterations. CPU time per rank is printed next to the wall
 time: on the shared machine a wall time well above it means the ranks waited for a core.
 --profile FILE runs rank 0's timed iterations under cProfile, writes FILE and prints the top functions.
 """
