@@ -117,3 +117,14 @@ def cylinder_participant(cells_per_diameter: int, extra=(), steps_per_period: in
 
     case, structure = cylinder_case(cells_per_diameter, steps_per_period, extra=extra)
     return case, structure, NavierStokesParticipant(case["fluid"], case_dir=ROOT)
+
+
+def coupled_iteration_benchmark():
+    """benchmarks/spool_coupled_iteration.py as a module (its parser of the coupled run's iteration log)."""
+    import importlib.util
+
+    path = Path(__file__).resolve().parents[2] / "benchmarks" / "spool_coupled_iteration.py"
+    spec = importlib.util.spec_from_file_location("spool_coupled_iteration", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module

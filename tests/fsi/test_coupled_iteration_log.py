@@ -1,14 +1,10 @@
 """benchmarks/spool_coupled_iteration.py reads the coupled run's own iteration log: the parser against lines in
 the format the coupler and the Navier-Stokes participant write (participant.py, the IB projection's line)."""
-import importlib.util
-import pathlib
-
 import pytest
 
-_path = pathlib.Path(__file__).resolve().parents[2] / "benchmarks" / "spool_coupled_iteration.py"
-_spec = importlib.util.spec_from_file_location("spool_coupled_iteration", _path)
-bench = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(bench)
+from fsi_cases import coupled_iteration_benchmark
+
+bench = coupled_iteration_benchmark()
 
 LOG = """\
 [fluid] fluid step 1 t=0.01: CFL 0, pressure its 0 (res 0.00e+00), velocity its [0, 0, 0]

@@ -10,7 +10,7 @@ import h5py
 import numpy as np
 import pytest
 
-from fsi_cases import DIRECT_FORCING, cylinder_overrides, refined_overrides
+from fsi_cases import DIRECT_FORCING, coupled_iteration_benchmark, cylinder_overrides, refined_overrides
 
 ROOT = Path(__file__).resolve().parents[2]
 pytestmark = [pytest.mark.mpi, pytest.mark.skipif(shutil.which("mpiexec") is None, reason="no mpiexec")]
@@ -93,13 +93,3 @@ def test_refined_cylinder_through_fsi_run_on_two_fluid_ranks(tmp_path):
     rows = coupled_iteration_benchmark().parse((tmp_path / "two" / "log.txt").read_text())
     assert len(rows) == int(two["coupling/iterations"].sum()) and rows[-1]["step"] == 10
     assert all(r["wall"] > 0 and r["krylov"] >= 0 for r in rows)
-
-
-def coupled_iteration_benchmark():
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location("spool_coupled_iteration",
-                                                  ROOT / "benchmarks" / "spool_coupled_iteration.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module

@@ -229,8 +229,8 @@ class FaceValues:
         offsets = np.asarray(offsets, dtype=np.int64).reshape(-1, 3)
         n = levels.size
         # one query per level for all offsets at once: neighbouring faces' stencils overlap, so the
-        # recursion's de-duplication solves each face once (measured: the advection matrices of the 1-level
-        # Stokes cylinder in 0.09 s instead of 0.47 s)
+        # recursion's de-duplication solves each face once (measured: the advection matrices of the Stokes
+        # cylinder in 0.20 s instead of 0.40 s on 1 level, 0.16 s instead of 0.46 s on 2)
         blocks, rows, consts = [], [], np.zeros(offsets.shape[0] * n)
         for l in np.unique(levels):
             sel = np.nonzero(levels == l)[0]

@@ -186,7 +186,8 @@ def laplacian(fv, fluxes: InterfaceFluxes, d: int, rank: int | None = None):
         return (sp.csr_matrix((0, n_all)) if W is None else W), k
 
     # the gradient fluxes of every owned face: the faces' own values once and their six neighbours in one
-    # query (the recursion shares their stencils; measured: the Laplacians of a regrid 2x faster)
+    # query (the recursion shares their stencils; measured on the Stokes cylinder: a regrid's three
+    # Laplacians in 0.21 s instead of 0.28 s on 1 level, 0.23 s instead of 0.33 s on 2)
     steps = [(e, s) for e in range(3) for s in (1, -1)]
     neighbours, k_neighbours = fv.neighbour_matrix(d, d, [tuple(s * _unit(e)) for e, s in steps], rank)
     own, k_own = fv.by_level(levels, lambda l, sel: fv.matrix(l, d, idx[sel]))
@@ -194,7 +195,8 @@ def laplacian(fv, fluxes: InterfaceFluxes, d: int, rank: int | None = None):
 
     def face_gradient_flux(e, s):
         """gradient_flux(levels, idx, e, s) from the shared values."""
-        block = slice(steps.index((e, s)) * n_own, (steps.index((e, s)) + 1) * n_own)
+        j = steps.index((e, s))
+        block = slice(j * n_own, (j + 1) * n_own)
         scale = s / dx[levels, e]
         return sp.diags(scale) @ (neighbours[block] - own), scale * (k_neighbours[block] - k_own)
 
