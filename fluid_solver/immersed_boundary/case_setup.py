@@ -41,6 +41,14 @@ IMMERSED_BOUNDARY_PROPERTIES = {
                                             "no_penetration (the spool: 28 instead of 106 iterations), false "
                                             "for no_slip (the Stokes cylinder on 1 level: 10-18 instead of "
                                             "5.4 per step; docs/fsi.md)"},
+    "projection_local_radius": {"type": ["integer", "null"], "minimum": 0, "maximum": 4, "default": None,
+                                "description": "with the deflation, the IB projection and the added-mass "
+                                               "operator precondition GMRES with the two-level method: the "
+                                               "couplings between force patches up to this many lattice cubes "
+                                               "apart, probed with (2 r + 1)^3 pressure solves per grid "
+                                               "(docs/fsi.md); 0: the deflation alone; default (null) 2 where "
+                                               "the deflation is on (the spool's first try of a step: 8 "
+                                               "iterations instead of 21), else 0"},
     "forcing_iterations": {"type": "integer", "minimum": 1, "default": 3,
                            "description": "forcing direct: multi-direct-forcing iterations per time step"},
     "kernel": {"enum": ["roma3", "peskin4"], "default": "roma3", "description": "regularised delta"},
@@ -76,6 +84,9 @@ _DEFAULTS = {key: spec["default"] for key, spec in IMMERSED_BOUNDARY_PROPERTIES.
 #: the Stokes cylinder at D/h = 8 and 16 (zero error at 0.53 h and 0.47 h, docs/fsi.md); no_penetration, the
 #: impulsive (potential-flow) added mass of the sphere and the cylinder (docs/wet_modes.md)
 RETRACTION_DEFAULT_H = {"no_slip": 0.5, "no_penetration": 0.3}
+#: the two-level preconditioner's local radius [lattice cubes] where the deflation is on (ib_local_operator.py:
+#: radius 1 gave 17 iterations, 2 gave 8 at 125 probes, 3 gave 7 at 343 on the seed spool's first try)
+LOCAL_RADIUS_DEFAULT = 2
 
 
 def immersed_boundary_config(fluid: dict) -> dict:
@@ -86,6 +97,8 @@ def immersed_boundary_config(fluid: dict) -> dict:
         config["retraction"] = RETRACTION_DEFAULT_H.get(config.get("constraint"), RETRACTION_DEFAULT_H["no_slip"])
     if config.get("projection_deflation") is None:
         config["projection_deflation"] = config.get("constraint") == "no_penetration"
+    if config.get("projection_local_radius") is None:
+        config["projection_local_radius"] = LOCAL_RADIUS_DEFAULT if config["projection_deflation"] else 0
     unknown = set(config) - set(_DEFAULTS)
     if unknown:
         raise ValueError(f"unknown immersed_boundary keys {sorted(unknown)}")

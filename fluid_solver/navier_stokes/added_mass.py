@@ -45,10 +45,11 @@ class ImpulsiveAddedMass:
     `kinematics` (n, 12); rtol: relative residual (of the Galerkin system; of the normal equations with
     one unknown per point), weighted L2; max_iterations: per right-hand side; force_spacing: side [m] of the
     force patches (ForcePatches; 0: one force unknown per point); deflation: deflate the breathing modes
-    on a refined grid (fluid.immersed_boundary.projection_deflation)."""
+    on a refined grid (fluid.immersed_boundary.projection_deflation); local_radius: with it, the two-level
+    preconditioner's local patch operator (ib_local_operator.py; 0: none)."""
 
     def __init__(self, solver, body, kinematics: np.ndarray, rtol: float, max_iterations: int,
-                 force_spacing: float = 0.0, deflation: bool = True):
+                 force_spacing: float = 0.0, deflation: bool = True, local_radius: int = 0):
         self.solver, self.body = solver, body
         self.kinematics = np.array(kinematics, dtype=float).reshape(-1, 12)
         self.rtol, self.max_iterations = float(rtol), int(max_iterations)
@@ -59,7 +60,14 @@ class ImpulsiveAddedMass:
             # beam node once, against tens of iterations saved per right-hand side
             from .ib_deflation import BreathingDeflation
 
-            self.projection.deflation = BreathingDeflation.build(self.projection, body.interface_map)
+            self.projection.deflation = BreathingDeflation.build(self.projection, body.interface_map,
+                                                                 translations=local_radius > 0)
+            if local_radius > 0:
+                from .ib_local_operator import build_local_operator
+
+                comm = body.comm
+                self.projection.local = build_local_operator(
+                    self.projection, local_radius, log.info if comm is None or comm.Get_rank() == 0 else None)
         self.iterations: list[int] = []
         self.wall_time_s = 0.0
 

@@ -26,6 +26,10 @@ import numpy as np
 MAX_COARSE_VECTORS = 200
 #: Gram eigenvalues below this fraction of the largest are dropped (a node whose points all lie outside)
 GRAM_CUTOFF = 1.0e-10
+#: the pressure solves that build a preconditioner (A U here, the probes of ib_local_operator.py) stop at
+#: this relative tolerance: a preconditioner need not be exact (GMRES minimises A's own residual), and on
+#: the seed spool the 1e-8 of the IB projection's own applies made the build of 556 coarse vectors take 3 min
+BUILD_RTOL = 1.0e-4
 #: the seed of the random vector whose Rayleigh quotient is the reference eigenvalue (same on every rank)
 REFERENCE_SEED = 20261217
 
@@ -60,32 +64,42 @@ def rest_normals(interface_map) -> np.ndarray:
 
 class BreathingDeflation:
     """basis: U (patch unknowns x k), orthonormal in the weighted patch inner product; weights: the
-    patches' (patch shape of the unknowns); coarse: T = U* A U (k, k); reference: lam."""
+    patches' (patch shape of the unknowns); coarse: T = U* A U (k, k); reference: lam; image: A U (patch
+    unknowns x k, kept for the two-level preconditioner, ib_local_operator.py; None: not known)."""
 
-    def __init__(self, basis: np.ndarray, weights: np.ndarray, coarse: np.ndarray, reference: float):
+    def __init__(self, basis: np.ndarray, weights: np.ndarray, coarse: np.ndarray, reference: float,
+                 image: np.ndarray | None = None):
         self.basis = basis
         self.weights = weights
         self.coarse = np.asarray(coarse, dtype=float)
         self.reference = float(reference)
+        self.image = None if image is None else np.asarray(image, dtype=float)
         k = self.coarse.shape[0]
         self._shift = self.reference * np.linalg.inv(self.coarse) - np.eye(k)
 
     @staticmethod
-    def coarse_basis(projection, interface_map) -> np.ndarray:
+    def coarse_basis(projection, interface_map, translations: bool = False) -> np.ndarray:
         """U: the breathing pattern of each group of beam nodes at the patches, weighted-orthonormal: the
         nodes' shape functions at the points (interface_map: the body's BeamSurfaceMap), along the rest
-        configuration's outward normals for no_slip, whose unknowns are vectors."""
+        configuration's outward normals for no_slip, whose unknowns are vectors. translations: also the
+        group's three translations (their normal components for no_penetration), the beam's own motion,
+        in which the start residual of a coupling iteration lies (docs/fsi.md)."""
         patches = projection.patches
         active = np.ravel(projection.mask)
         node_weights = node_shape_functions(interface_map)
-        normals = rest_normals(interface_map) if projection.normals is None else None
+        normals = rest_normals(interface_map)
         n_nodes = node_weights.shape[1]
         groups = np.arange(n_nodes) * min(n_nodes, MAX_COARSE_VECTORS) // n_nodes
+        if projection.normals is not None:          # normal unknowns: 1, n_x, n_y, n_z times the hat
+            shapes = [np.ones(len(normals))] + ([normals[:, k] for k in range(3)] if translations else [])
+        else:                                       # vector unknowns: n, e_x, e_y, e_z times the hat
+            shapes = [normals] + ([np.eye(3)[k][None, :] for k in range(3)] if translations else [])
         columns = []
         for g in range(int(groups[-1]) + 1):
             hat = np.asarray(node_weights[:, groups == g].sum(axis=1)).ravel() * active
-            pattern = hat if projection.normals is not None else hat[:, None] * normals
-            columns.append(patches.mean(pattern).ravel())
+            for shape in shapes:
+                pattern = hat * shape if shape.ndim == 1 else hat[:, None] * shape
+                columns.append(patches.mean(pattern).ravel())
         Z = np.stack(columns, axis=1)
         w = flat_weights(projection)
         gram = Z.T @ (w[:, None] * Z)
@@ -94,30 +108,30 @@ class BreathingDeflation:
         return Z @ (vectors[:, keep] / np.sqrt(values[keep]))
 
     @classmethod
-    def build(cls, projection, interface_map):
+    def build(cls, projection, interface_map, translations: bool = False):
         """The deflation for `projection`'s operator (without the viscous step's H^-1: a preconditioner
         need not be exact) at the body's current points: k + 1 applies of A (k pressure solves for T, one
-        for the reference eigenvalue)."""
+        for the reference eigenvalue). translations: see `coarse_basis`."""
         patches = projection.patches
         shape = unknowns_shape(projection)
-        U = cls.coarse_basis(projection, interface_map)
+        U = cls.coarse_basis(projection, interface_map, translations)
         w = flat_weights(projection)
 
         def operator(v):
-            return patches.mean(projection.apply(patches.to_points(v.reshape(shape)))).ravel()
+            return patches.mean(projection.apply(patches.to_points(v.reshape(shape)), inner_rtol=BUILD_RTOL)).ravel()
 
         AU = np.stack([operator(U[:, j]) for j in range(U.shape[1])], axis=1)
         coarse = U.T @ (w[:, None] * AU)
         probe = np.random.default_rng(REFERENCE_SEED).standard_normal(w.size) * (w > 0)
         reference = float(probe @ (w * operator(probe)) / max(float(probe @ (w * probe)), 1e-300))
-        return cls(U, w, coarse, reference)
+        return cls(U, w, coarse, reference, AU)
 
     @classmethod
-    def restored(cls, projection, interface_map, coarse, reference):
-        """The deflation of a checkpoint: the basis made again (it depends on the patches only), T and lam
-        as saved, so a restarted run continues bit for bit."""
-        U = cls.coarse_basis(projection, interface_map)
-        return cls(U, flat_weights(projection), coarse, reference)
+    def restored(cls, projection, interface_map, coarse, reference, image=None, translations: bool = False):
+        """The deflation of a checkpoint: the basis made again (it depends on the patches only), T, lam and
+        A U as saved, so a restarted run continues bit for bit."""
+        U = cls.coarse_basis(projection, interface_map, translations)
+        return cls(U, flat_weights(projection), coarse, reference, image)
 
     def __call__(self, values: np.ndarray) -> np.ndarray:
         """M^-1 values (patch shape)."""

@@ -56,8 +56,9 @@ class ForcePatches:
     spacing 0: one unknown per point (R = identity). The membership is fixed when the patches are made
     (a moving body's points keep their patch), the weights follow the points (`reweight`)."""
 
-    def __init__(self, index: np.ndarray, weights: np.ndarray):
+    def __init__(self, index: np.ndarray, weights: np.ndarray, cubes: np.ndarray | None = None):
         self.index = np.asarray(index, dtype=np.int64)
+        self.cubes = None if cubes is None else np.asarray(cubes, dtype=np.int64)   # (count, 3) lattice cubes
         self.count = int(self.index.max()) + 1 if self.index.size else 0
         self.identity = bool(self.count == self.index.size and np.array_equal(self.index, np.arange(self.count)))
         self.reweight(weights)
@@ -75,8 +76,8 @@ class ForcePatches:
         if spacing <= 0:
             return cls(np.arange(len(positions)), weights)
         keys = np.floor(np.asarray(positions) / spacing).astype(np.int64)
-        _, index = np.unique(keys, axis=0, return_inverse=True)
-        return cls(index.ravel(), weights)
+        cubes, index = np.unique(keys, axis=0, return_inverse=True)
+        return cls(index.ravel(), weights, cubes)
 
     def to_points(self, x: np.ndarray) -> np.ndarray:
         return x if self.identity else x[self.index]
@@ -113,6 +114,8 @@ class ConstrainedProjection:
         self.solves = 0
         self.pressure_iterations = 0
         self.deflation = None                  # GMRES's preconditioner (ib_deflation.BreathingDeflation)
+        self.local = None                      # and its fine level (ib_local_operator.LocalPatchOperator)
+        self._preconditioner = (None, None, None)
         # CG where the Schur complement is symmetric (uniform grid), GMRES where it is not (composite grid)
         self.solve = self.conjugate_gradients if getattr(self.grid, "symmetric_projection", True) else self.gmres
         self.refresh()
@@ -224,10 +227,25 @@ class ConstrainedProjection:
         return PRESSURE_RTOL_FACTOR * min(1.0, tolerance / max(residual_norm, 1e-300))
 
     def preconditioner(self):
-        """GMRES's right preconditioner, patch values -> patch values: the deflation of the breathing
-        modes (ib_deflation.py) when one is set, else the identity. (CG takes none: the deflation is not
-        symmetric.)"""
-        return self.deflation if self.deflation is not None else (lambda values: values)
+        """GMRES's right preconditioner, patch values -> patch values: with both a deflation of the
+        breathing modes (ib_deflation.py) and a local patch operator set, the two-level preconditioner of
+        the two (ib_local_operator.py); with one of them, that one; else the identity. (CG takes none: they
+        are not symmetric.)"""
+        deflation, local, made = self._preconditioner
+        if deflation is self.deflation and local is self.local and made is not None:
+            return made
+        if self.deflation is not None and self.local is not None:
+            from .ib_local_operator import TwoLevelPreconditioner
+
+            made = TwoLevelPreconditioner(self.deflation, self.local)
+        elif self.deflation is not None:
+            made = self.deflation
+        elif self.local is not None:
+            made = self.local.solve
+        else:
+            made = (lambda values: values)
+        self._preconditioner = (self.deflation, self.local, made)
+        return made
 
     # -- the Galerkin system on the patches -------------------------------------------------------------
     def patch_weights(self) -> np.ndarray:
@@ -288,14 +306,16 @@ class ConstrainedProjection:
             beta = np.sqrt(dot(r, r))
             if self.norm(r) <= tolerance or its >= max_iterations or beta == 0.0:
                 return z, its, residual
-            basis, images = [r / beta], []                 # Arnoldi vectors (patches), A R v (points)
+            basis, images = [r / beta], []                 # Arnoldi vectors (patches), A R M^-1 v (points)
+            directions = []                                # M^-1 v (patches), kept for the update
             hessenberg = np.zeros((restart + 1, restart))
             givens = []
             g = np.zeros(restart + 1)
             g[0] = beta
             k = 0
             while k < restart and its < max_iterations:
-                q_points = self.apply(patches.to_points(precondition(basis[k])), diffusion=diffusion,
+                directions.append(precondition(basis[k]))
+                q_points = self.apply(patches.to_points(directions[k]), diffusion=diffusion,
                                       inner_rtol=self.inner_rtol(tolerance, abs(g[k]) / scale))
                 images.append(q_points)
                 q = patches.mean(q_points)
@@ -319,7 +339,7 @@ class ConstrainedProjection:
                 basis.append(q / b)
             y = np.linalg.solve(np.triu(hessenberg[:k, :k]), g[:k]) if k else np.zeros(0)
             for j in range(k):
-                z += y[j] * precondition(basis[j])
+                z += y[j] * directions[j]
                 residual -= y[j] * images[j]
 
     def destroy(self) -> None:

@@ -44,11 +44,13 @@ class ImmersedForcing:
     "implicit", this constructor's "explicit"; force_spacing [m], rtol, max_iterations ("projection" only):
     the force patches' side, the constraint's tolerance relative to the points' velocity scale and the
     Krylov iterations per step (force_spacing None: 1.5 h of the body's box); deflation: GMRES (a refined
-    grid) deflates the body's breathing modes (ib_deflation.py)."""
+    grid) deflates the body's breathing modes (ib_deflation.py); local_radius: GMRES's preconditioner also
+    takes the local patch operator of that many lattice cubes (0: none; with the deflation, the two-level
+    preconditioner of ib_local_operator.py)."""
 
     def __init__(self, body, viscous_forcing: str = "explicit", method: str = "projection",
                  force_spacing: float | None = None, rtol: float = PROJECTION_RTOL, max_iterations: int = 200,
-                 deflation: bool = True):
+                 deflation: bool = True, local_radius: int = 0):
         if viscous_forcing not in VISCOUS_FORCING:
             raise ValueError(f"viscous_forcing must be one of {VISCOUS_FORCING}, not {viscous_forcing!r}")
         if method not in FORCING_METHODS:
@@ -63,7 +65,8 @@ class ImmersedForcing:
                              "point its Schur complement is singular (ib_projection.py)")
         self.force_spacing, self.rtol, self.max_iterations = float(force_spacing), float(rtol), int(max_iterations)
         self.deflation = bool(deflation)
-        self._restored_deflation = None      # (T, lam) of a checkpoint, for the next projection made
+        self.local_radius = int(local_radius)
+        self._restored_preconditioner = None     # (arrays, regrids) of a checkpoint, for the next projection made
         self._projection = None
         self._projection_grid = None
         # F_L of the last call per step index (solver.steps at the call): the step's last coupling iteration
@@ -94,34 +97,62 @@ class ImmersedForcing:
             self._projection = ConstrainedProjection(solver, self.body, self.force_spacing, self.rtol,
                                                      reference_positions=rest)
             self._projection_grid = grid
-            if self.deflation and self._projection.solve == self._projection.gmres:
-                self._deflate(self._projection)
+            if (self.deflation or self.local_radius > 0) and self._projection.solve == self._projection.gmres:
+                self._precondition(self._projection)
         self._projection.refresh()
         return self._projection
 
-    def _deflate(self, projection) -> None:
-        """Set the projection's breathing-mode deflation: made with its operator at the body's points now
-        (one pressure solve per beam node), or the checkpoint's T and lam after a restart."""
+    def _precondition(self, projection) -> None:
+        """Set the projection's GMRES preconditioner: the breathing-mode deflation (one pressure solve per
+        beam node) and the local patch operator ((2 local_radius + 1)^3 probes), made with its operator at
+        the body's points now, or a checkpoint's after a restart (made on this very grid), so a restarted
+        run continues bit for bit. (A checkpoint of an older fsi without some part: that part is made.)"""
         from .ib_deflation import BreathingDeflation
+        from .ib_local_operator import LocalPatchOperator, build_local_operator
 
-        restored, self._restored_deflation = self._restored_deflation, None
-        if restored is not None and restored[2] == self._projection_grid[1]:      # made on this very grid
-            projection.deflation = BreathingDeflation.restored(projection, self.body.interface_map, *restored[:2])
-        else:
-            projection.deflation = BreathingDeflation.build(projection, self.body.interface_map)
+        restored, self._restored_preconditioner = self._restored_preconditioner, None
+        arrays = restored[0] if restored is not None and restored[1] == self._projection_grid[1] else {}
+        interface_map = self.body.interface_map
+        if self.deflation:
+            if "ib_deflation_coarse" in arrays and ("ib_deflation_image" in arrays or self.local_radius == 0):
+                projection.deflation = BreathingDeflation.restored(
+                    projection, interface_map, arrays["ib_deflation_coarse"],
+                    float(arrays["ib_deflation_reference"]), arrays.get("ib_deflation_image"),
+                    translations=self.local_radius > 0)
+            else:
+                projection.deflation = BreathingDeflation.build(projection, interface_map,
+                                                                translations=self.local_radius > 0)
+        if self.local_radius > 0:
+            saved = {k[len("ib_local_"):]: v for k, v in arrays.items() if k.startswith("ib_local_")}
+            if saved:
+                projection.local = LocalPatchOperator.from_state(saved)
+            else:
+                comm = self.body.comm
+                announce = log.info if comm is None or comm.Get_rank() == 0 else None
+                projection.local = build_local_operator(projection, self.local_radius, announce)
 
-    def deflation_state(self) -> tuple[np.ndarray, float] | None:
-        """(T, lam) of the current projection's deflation, for a checkpoint (None: no deflation)."""
+    def preconditioner_state(self) -> dict[str, np.ndarray]:
+        """The current projection's preconditioner for a checkpoint: the deflation's T, lam and A U
+        (ib_deflation_*) and the local operator's matrix (ib_local_*); {} when there is none."""
         projection = self._projection
-        if projection is None or projection.deflation is None:
-            return None
-        return projection.deflation.coarse, projection.deflation.reference
+        out = {}
+        if projection is None:
+            return out
+        if projection.deflation is not None:
+            d = projection.deflation
+            out.update(ib_deflation_coarse=d.coarse, ib_deflation_reference=np.array(d.reference))
+            if d.image is not None:
+                out["ib_deflation_image"] = d.image
+        if projection.local is not None:
+            out.update({f"ib_local_{k}": v for k, v in projection.local.state().items()})
+        return out
 
-    def restore_deflation(self, coarse: np.ndarray, reference: float, regrids: int) -> None:
-        """A checkpoint's deflation, restored after the solver's restart (its grid rebuilt, `regrids` its
-        regrid count then): the next projection made uses T and lam if no regrid came in between, so a
-        restarted run continues bit for bit."""
-        self._restored_deflation = (np.array(coarse, dtype=float), float(reference), int(regrids))
+    def restore_preconditioner(self, arrays: dict, regrids: int) -> None:
+        """A checkpoint's preconditioner (the arrays of `preconditioner_state`), restored after the solver's
+        restart (its grid rebuilt, `regrids` its regrid count then): the next projection made uses them if
+        no regrid came in between."""
+        kept = {k: np.array(v) for k, v in arrays.items() if k.startswith(("ib_deflation_", "ib_local_"))}
+        self._restored_preconditioner = (kept, int(regrids))
 
     def warm_start(self, steps: int) -> np.ndarray | None:
         """F_L [m/s^2] at the points (the constrained components) that a step taken from `steps` steps

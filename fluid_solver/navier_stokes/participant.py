@@ -101,7 +101,8 @@ class NavierStokesParticipant(FluidSolver):
         self.forcing = ImmersedForcing(self.body, ib["viscous_forcing"], method=ib["forcing"],
                                        force_spacing=ib["operator_force_spacing"] * finest_spacing(self.config),
                                        rtol=rtol, max_iterations=ib["projection_max_iterations"],
-                                       deflation=ib["projection_deflation"])
+                                       deflation=ib["projection_deflation"],
+                                       local_radius=ib["projection_local_radius"])
         s.body_forcing = self.forcing
         self._kin_now = np.array(kinematics, dtype=np.float64).reshape(-1, 12)
         self._follow_body(self._kin_now)            # a refined grid refines around it before the first step
@@ -259,7 +260,8 @@ class NavierStokesParticipant(FluidSolver):
             self._added_mass = ImpulsiveAddedMass(self.solver, self.body, self._kin_now, ib["operator_rtol"],
                                                   ib["operator_max_iterations"],
                                                   ib["operator_force_spacing"] * finest_spacing(self.config),
-                                                  deflation=ib["projection_deflation"])
+                                                  deflation=ib["projection_deflation"],
+                                                  local_radius=ib["projection_local_radius"])
         return self._added_mass.loads(accelerations)
 
     def acceleration_per_velocity(self) -> float:
@@ -295,9 +297,7 @@ class NavierStokesParticipant(FluidSolver):
             if warm is not None:
                 out["ib_projection_start"] = warm
             out["ib_projection_iterations"] = np.asarray(self._projection_iterations, dtype=float)
-            deflation = self.forcing.deflation_state()
-            if deflation is not None:
-                out["ib_deflation_coarse"], out["ib_deflation_reference"] = deflation[0], np.array(deflation[1])
+            out.update(self.forcing.preconditioner_state())
         return out
 
     def restart(self, arrays: dict[str, np.ndarray]) -> None:
@@ -315,9 +315,7 @@ class NavierStokesParticipant(FluidSolver):
             if "ib_projection_start" in arrays:
                 self.forcing.solutions = {self.solver.steps - 1: np.array(arrays["ib_projection_start"])}
             self._projection_iterations = [int(i) for i in arrays.get("ib_projection_iterations", [])]
-            if "ib_deflation_coarse" in arrays:
-                self.forcing.restore_deflation(arrays["ib_deflation_coarse"], float(arrays["ib_deflation_reference"]),
-                                               self.solver.regrids)
+            self.forcing.restore_preconditioner(arrays, self.solver.regrids)
 
     # -- fields: the grid fields and the Lagrangian points -----------------------------------------------
     def _write_fields(self) -> None:

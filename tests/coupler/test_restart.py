@@ -134,3 +134,16 @@ def test_refined_immersed_boundary_restart(tmp_path):
                                                   "structure.motion.amplitude=[0.004, 0.0, 0.0]"])
     log = (full / "log.txt").read_text()
     assert "fluid: regrid before step 4: set-up work, the watchdog allows its next reply 600 s" in log, log
+
+
+def test_refined_no_penetration_restart_keeps_the_two_level_preconditioner(tmp_path):
+    """A no_penetration body on the refined grid: the IB projection's GMRES takes the two-level
+    preconditioner (the breathing deflation and the local patch operator, ib_local_operator.py), made once
+    per grid from the operator at the body's points then. The checkpoint holds it (T, lam, A U and the local
+    matrix), so the restarted run takes the same Krylov iterates and continues bit for bit."""
+    full = _restarted_cylinder_matches(tmp_path, ["time.end=2.0", "output.checkpoint_interval=4",
+                                                  "fluid.base_cells=[16, 16, 1]",
+                                                  "fluid.immersed_boundary.constraint=no_penetration",
+                                                  "fluid.refinement={levels: 1, buffer_cells: 2, regrid_interval: 50}"])
+    log = (full / "log.txt").read_text()
+    assert "IB projection: local patch operator, radius 2" in log, log

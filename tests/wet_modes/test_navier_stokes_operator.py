@@ -143,18 +143,29 @@ def test_sphere_has_the_potential_flow_added_mass(tmp_path, levels, bound):
     assert abs(loads[0, :, 1].sum()) < 1e-3 * abs(loads[0, :, 0].sum())
 
 
-def test_breathing_deflation_keeps_the_answer_and_saves_gmres_iterations():
+def test_breathing_deflation_and_the_two_level_preconditioner_keep_the_answer_and_save_iterations():
     """One refined level (GMRES): the operator deflates one breathing pattern per beam node
-    (ib_deflation.py). Its basis is orthonormal in the patches' volume-weighted inner product, M^-1 is the
-    identity on the complement and lam T^-1 on the coarse space, and the x-translation loads are the
-    undeflated solve's to the operator's tolerance, in fewer iterations (measured: 6 against 10, loads within
-    9.5e-6 of the largest at rtol 1e-4; the seed spool: 28 against 106 GMRES iterations)."""
+    (ib_deflation.py) and, by default, takes the two-level preconditioner: the coarse space with the
+    nodes' translations too, and the local patch operator of radius 2 (ib_local_operator.py). The
+    deflation's basis is orthonormal in the patches' volume-weighted inner product, its M^-1 is the
+    identity on the complement and lam T^-1 on the coarse space; the x-translation loads are the
+    unpreconditioned solve's to the operator's tolerance, in fewer iterations with each (measured: 3
+    two-level, 6 deflation alone, 10 plain; loads within 7.4e-6 and 9.5e-6 of the largest at rtol 1e-4.
+    The seed spool's first IB projection of a step in the coupled run: 7.3 two-level, 26.8 deflation
+    alone, docs/fsi.md)."""
     fluid, n, displaced = _operator(16, refined_overrides(16, levels=1))
     a = _translations(n)[:1]
-    deflated = fluid.added_mass_loads(a)
+    two_level = fluid.added_mass_loads(a)
     operator = fluid._added_mass
-    deflation = operator.projection.deflation
-    assert deflation is not None
+    its_two_level = operator.iterations[-1]
+    projection = operator.projection
+    assert projection.deflation is not None and projection.local is not None
+    assert projection.deflation.image.shape == projection.deflation.basis.shape
+    # the breathing deflation alone (what local_radius 0 builds)
+    from fluid_solver.navier_stokes.ib_deflation import BreathingDeflation
+
+    projection.local = None
+    deflation = projection.deflation = BreathingDeflation.build(projection, fluid.body.interface_map)
     U, w = deflation.basis, deflation.weights
     np.testing.assert_allclose(U.T @ (w[:, None] * U), np.eye(U.shape[1]), atol=1e-10)
     rng = np.random.default_rng(3)
@@ -164,10 +175,12 @@ def test_breathing_deflation_keeps_the_answer_and_saves_gmres_iterations():
     c = rng.standard_normal(U.shape[1])
     expected = U @ (deflation.reference * np.linalg.solve(deflation.coarse, c))
     np.testing.assert_allclose(deflation(U @ c), expected, atol=1e-10 * np.abs(expected).max())
+    deflated = operator.loads(a)
     its_deflated = operator.iterations[-1]
-    operator.projection.deflation = None
+    projection.deflation = None
     plain = operator.loads(a)
     its_plain = operator.iterations[-1]
-    assert its_deflated < its_plain, (its_deflated, its_plain)
+    assert its_two_level < its_deflated < its_plain, (its_two_level, its_deflated, its_plain)
     scale = np.abs(plain[0, :, 0]).max()
     np.testing.assert_allclose(deflated, plain, rtol=0, atol=operator.rtol * scale)
+    np.testing.assert_allclose(two_level, plain, rtol=0, atol=operator.rtol * scale)
