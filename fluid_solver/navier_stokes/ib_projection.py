@@ -110,6 +110,9 @@ class ConstrainedProjection:
         self._tmp = [v.duplicate() for v in solver.u]
         self._rhs = solver.p.duplicate()
         self._phi = solver.p.duplicate()
+        # the pressure of the solve's correction S C^T (x - x0): sum of each Krylov apply's pressure times its
+        # coefficient (see pressure_change)
+        self.pressure_change = solver.p.duplicate()
         self._frozen = [np.asarray(self.grid.dir_mask[d], dtype=bool).ravel() for d in range(3)]
         self.solves = 0
         self.pressure_iterations = 0
@@ -185,6 +188,11 @@ class ConstrainedProjection:
         for d in range(3):
             grid.G[d].mult(self._phi, self._tmp[d])
             vecs[d].axpy(-1.0, self._tmp[d])
+
+    @property
+    def last_pressure(self):
+        """The pressure [m^2/s] of the last `project` (a PETSc Vec, overwritten by the next)."""
+        return self._phi
 
     def correction(self, x: np.ndarray, diffusion=None, inner_rtol: float | None = None) -> list:
         """The velocity change of point unknowns x on the owned faces (three flat arrays): S C^T x, or
@@ -262,9 +270,12 @@ class ConstrainedProjection:
         """CG on R* A R z = R* b from the patch unknowns z, given the point residual b - A R z; stops when the
         patch residual's weighted RMS is <= tolerance [m/s]. Returns (z, iterations, point residual), the
         point residual updated alongside (no extra pressure solve). diffusion: see `correction` (then the
-        operator is C J P H^-1 S C^T, symmetric where P and H commute, i.e. away from the boundaries)."""
+        operator is C J P H^-1 S C^T, symmetric where P and H commute, i.e. away from the boundaries).
+        `pressure_change` is then the pressure [m^2/s] of the velocity change S C^T R (z - z0) (P v =
+        v - G phi), from the applies' own pressure solves: a start for the step's projection."""
         patches, w = self.patches, self.patch_weights()
         z, residual = z.copy(), residual.copy()
+        self.pressure_change.set(0.0)
         r = patches.mean(residual)
         p, rr = r.copy(), float(np.sum(w * r * r))
         its = 0
@@ -277,6 +288,7 @@ class ConstrainedProjection:
                 break
             alpha = rr / curvature
             z += alpha * p
+            self.pressure_change.axpy(alpha, self._phi)
             r -= alpha * q
             residual -= alpha * q_points
             rr, previous = float(np.sum(w * r * r)), rr
@@ -299,6 +311,7 @@ class ConstrainedProjection:
             return float(np.sum(w * a * b))
 
         z, residual = z.copy(), residual.copy()
+        self.pressure_change.set(0.0)
         scale = np.sqrt(max(float(np.sum(w)) * (1 if self.normals is not None else 3), 1e-300))   # RMS <-> L2
         its = 0
         while True:
@@ -308,6 +321,7 @@ class ConstrainedProjection:
                 return z, its, residual
             basis, images = [r / beta], []                 # Arnoldi vectors (patches), A R M^-1 v (points)
             directions = []                                # M^-1 v (patches), kept for the update
+            pressures = []                                 # each apply's pressure (PETSc Vecs)
             hessenberg = np.zeros((restart + 1, restart))
             givens = []
             g = np.zeros(restart + 1)
@@ -318,6 +332,7 @@ class ConstrainedProjection:
                 q_points = self.apply(patches.to_points(directions[k]), diffusion=diffusion,
                                       inner_rtol=self.inner_rtol(tolerance, abs(g[k]) / scale))
                 images.append(q_points)
+                pressures.append(self._phi.copy())
                 q = patches.mean(q_points)
                 for i in range(k + 1):                     # modified Gram-Schmidt
                     hessenberg[i, k] = dot(q, basis[i])
@@ -341,7 +356,10 @@ class ConstrainedProjection:
             for j in range(k):
                 z += y[j] * directions[j]
                 residual -= y[j] * images[j]
+                self.pressure_change.axpy(y[j], pressures[j])
+            for v in pressures:
+                v.destroy()
 
     def destroy(self) -> None:
-        for v in self._vec + self._tmp + [self._rhs, self._phi]:
+        for v in self._vec + self._tmp + [self._rhs, self._phi, self.pressure_change]:
             v.destroy()

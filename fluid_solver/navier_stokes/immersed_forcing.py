@@ -46,11 +46,12 @@ class ImmersedForcing:
     Krylov iterations per step (force_spacing None: 1.5 h of the body's box); deflation: GMRES (a refined
     grid) deflates the body's breathing modes (ib_deflation.py); local_radius: GMRES's preconditioner also
     takes the local patch operator of that many lattice cubes (0: none; with the deflation, the two-level
-    preconditioner of ib_local_operator.py)."""
+    preconditioner of ib_local_operator.py); announce_setup(what): called before a projection and its
+    preconditioner are made inside a solve (minutes on the seed spool: the coupler's watchdog must know)."""
 
     def __init__(self, body, viscous_forcing: str = "explicit", method: str = "projection",
                  force_spacing: float | None = None, rtol: float = PROJECTION_RTOL, max_iterations: int = 200,
-                 deflation: bool = True, local_radius: int = 0):
+                 deflation: bool = True, local_radius: int = 0, announce_setup=None):
         if viscous_forcing not in VISCOUS_FORCING:
             raise ValueError(f"viscous_forcing must be one of {VISCOUS_FORCING}, not {viscous_forcing!r}")
         if method not in FORCING_METHODS:
@@ -66,6 +67,7 @@ class ImmersedForcing:
         self.force_spacing, self.rtol, self.max_iterations = float(force_spacing), float(rtol), int(max_iterations)
         self.deflation = bool(deflation)
         self.local_radius = int(local_radius)
+        self.announce_setup = announce_setup or (lambda what: None)
         self._restored_preconditioner = None     # (arrays, regrids) of a checkpoint, for the next projection made
         self._projection = None
         self._projection_grid = None
@@ -98,6 +100,7 @@ class ImmersedForcing:
                                                      reference_positions=rest)
             self._projection_grid = grid
             if (self.deflation or self.local_radius > 0) and self._projection.solve == self._projection.gmres:
+                self.announce_setup(f"the IB projection's preconditioner before step {solver.steps + 1}")
                 self._precondition(self._projection)
         self._projection.refresh()
         return self._projection
@@ -186,8 +189,10 @@ class ImmersedForcing:
         attempt = (solver.steps, solver.t, a0, self._projection_grid, diffusion is None)
         u_star_now = [u_star[d].getArray(readonly=True).copy() for d in range(3)]
         interpolated = self._start_from_last_try(solver, projection, attempt, u_star_now)
+        start_pressure = None
         if interpolated is None:
             interpolated = projection.apply(patches.to_points(start), base=u_star, diffusion=diffusion)
+            start_pressure = projection.last_pressure.getArray(readonly=True).copy()
         residual = target - interpolated                   # C U - C J P (u* + S C^T x0)
         scale = max(projection.norm(patches.mean(target)), projection.norm(patches.mean(interpolated)))
         z, its, residual = projection.solve(start, residual, self.rtol * scale, self.max_iterations,
@@ -200,6 +205,11 @@ class ImmersedForcing:
                         "velocity scale after %d Krylov iterations (fluid.immersed_boundary.projection_rtol %g); "
                         "raise projection_max_iterations", left / max(scale, 1e-300), its, self.rtol)
             self._warned = True
+        # the step's projection starts from the pressure the applies found (the stepper's pressure is a0
+        # times theirs): the start's plus the correction's, or the last try's plus the correction's
+        change = a0 * projection.pressure_change.getArray(readonly=True)
+        solver.forcing_pressure = (("absolute", a0 * start_pressure + change) if start_pressure is not None
+                                   else ("increment", change))
         x = patches.to_points(z)
         field = projection.correction(x, diffusion)
         for d in range(3):

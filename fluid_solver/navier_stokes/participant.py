@@ -102,7 +102,8 @@ class NavierStokesParticipant(FluidSolver):
                                        force_spacing=ib["operator_force_spacing"] * finest_spacing(self.config),
                                        rtol=rtol, max_iterations=ib["projection_max_iterations"],
                                        deflation=ib["projection_deflation"],
-                                       local_radius=ib["projection_local_radius"])
+                                       local_radius=ib["projection_local_radius"],
+                                       announce_setup=self.announce_setup)
         s.body_forcing = self.forcing
         self._kin_now = np.array(kinematics, dtype=np.float64).reshape(-1, 12)
         self._follow_body(self._kin_now)            # a refined grid refines around it before the first step

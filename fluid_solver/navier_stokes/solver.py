@@ -101,6 +101,9 @@ class NavierStokesSolver:
         # ((steps, t, dt), phi) of the last step's pressure solve: a coupling iteration takes the step again
         # from the same state, and the previous try's phi is the better guess (see step)
         self._pressure_guess = None
+        # a start for the step's pressure solve from the forcing hook (immersed_forcing.py): ("absolute",
+        # phi) or ("increment", phi change from the last try's solution); consumed by the step
+        self.forcing_pressure = None
         self.last_info: dict = {}
         self.regrids = 0
         self.last_regrid: dict = {}
@@ -289,10 +292,20 @@ class NavierStokesSolver:
         # try's solution instead: its right-hand side differs only by the change of the IB force. (Its result
         # then depends on that try by less than the solve's tolerance; the first try of a step, the one a
         # restart repeats, does not.)
+        # The IB projection's hook gives a better start still: the pressure of its own applies (their sum
+        # with the Krylov coefficients), to within their inner tolerances. Measured on the seed spool's
+        # coupled run: the first try's solve 11 -> 5 multigrid iterations (0.40 -> 0.25 s), the step's
+        # pressure solve 0.30 -> 0.17 s per coupling iteration.
         attempt = (self.steps, self.t, dt)
         guess = self._pressure_guess
-        if guess is not None and guess[0] == attempt and guess[1].size == self.phi.getLocalSize():
-            self.phi.setArray(guess[1])
+        hint, self.forcing_pressure = self.forcing_pressure, None
+        same_attempt = guess is not None and guess[0] == attempt and guess[1].size == self.phi.getLocalSize()
+        if hint is not None and hint[1].size != self.phi.getLocalSize():
+            hint = None
+        if hint is not None and hint[0] == "absolute":
+            self.phi.setArray(hint[1])
+        elif same_attempt:
+            self.phi.setArray(guess[1] if hint is None else guess[1] + hint[1])
         elif not incremental:
             self.phi.copy(self.p)
         ksp = disc.pressure_ksp
