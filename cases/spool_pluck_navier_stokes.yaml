@@ -18,7 +18,9 @@
 # per step at 16-18 s, with predictor: added_mass 3 per step (4 on the first three) at 8.4 s on an otherwise
 # idle machine (11-20 s beside other jobs). The 20 s run (make seed) took 6.25 h in four segments, 2.65
 # coupling iterations per step; alone 8.8 s per step early in the pluck and 6.2 s late (benchmarks/
-# spool_coupled_iteration.py), i.e. 3.4-4.9 h (README, "The seed experiment").
+# spool_coupled_iteration.py), i.e. 3.4-4.9 h (README, "The seed experiment"). With the IB projection's
+# two-level preconditioner (projection_local_radius 2, the default): 4.06 s per step early, 3.31 s late
+# (docs/fsi.md), after a set-up of ~35 s (added-mass operator) + ~2 min (the forcing's preconditioner).
 case: spool_pluck_navier_stokes
 time: {dt: 0.01, end: 20.0}
 coupling:
