@@ -47,8 +47,8 @@ IMMERSED_BOUNDARY_PROPERTIES = {
                                                "couplings between force patches up to this many lattice cubes "
                                                "apart, probed with (2 r + 1)^3 pressure solves per grid "
                                                "(docs/fsi.md); 0: the deflation alone; default (null) 2 where "
-                                               "the deflation is on (the spool's first try of a step: 8 "
-                                               "iterations instead of 21), else 0"},
+                                               "the deflation is on (the seed spool's first try of a step: "
+                                               "7.3 GMRES iterations instead of 26.8), else 0"},
     "forcing_iterations": {"type": "integer", "minimum": 1, "default": 3,
                            "description": "forcing direct: multi-direct-forcing iterations per time step"},
     "kernel": {"enum": ["roma3", "peskin4"], "default": "roma3", "description": "regularised delta"},

@@ -27,8 +27,9 @@ MAX_COARSE_VECTORS = 200
 #: Gram eigenvalues below this fraction of the largest are dropped (a node whose points all lie outside)
 GRAM_CUTOFF = 1.0e-10
 #: the pressure solves that build a preconditioner (A U here, the probes of ib_local_operator.py) stop at
-#: this relative tolerance: a preconditioner need not be exact (GMRES minimises A's own residual), and on
-#: the seed spool the 1e-8 of the IB projection's own applies made the build of 556 coarse vectors take 3 min
+#: this relative tolerance: a preconditioner need not be exact (GMRES minimises A's own residual). On the
+#: seed spool the IB projection's own 1e-8 made its preconditioner's build (up to 556 coarse vectors and
+#: 125 probes) take 209 s, 114 s at 1e-4
 BUILD_RTOL = 1.0e-4
 #: the seed of the random vector whose Rayleigh quotient is the reference eigenvalue (same on every rank)
 REFERENCE_SEED = 20261217
