@@ -123,6 +123,9 @@ class BreathingDeflation:
 
         AU = np.stack([operator(U[:, j]) for j in range(U.shape[1])], axis=1)
         coarse = U.T @ (w[:, None] * AU)
+        # A U kept in single precision (the solves that made it stop at 1e-4): a checkpoint holds it so, at
+        # half the size (57 MB per rank on the seed spool in double), and the run continues bit for bit
+        AU = AU.astype(np.float32).astype(float)
         probe = np.random.default_rng(REFERENCE_SEED).standard_normal(w.size) * (w > 0)
         reference = float(probe @ (w * operator(probe)) / max(float(probe @ (w * probe)), 1e-300))
         return cls(U, w, coarse, reference, AU)

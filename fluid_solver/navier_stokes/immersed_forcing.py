@@ -144,8 +144,8 @@ class ImmersedForcing:
         if projection.deflation is not None:
             d = projection.deflation
             out.update(ib_deflation_coarse=d.coarse, ib_deflation_reference=np.array(d.reference))
-            if d.image is not None:
-                out["ib_deflation_image"] = d.image
+            if d.image is not None:                  # single precision holds it exactly (BreathingDeflation.build)
+                out["ib_deflation_image"] = d.image.astype(np.float32)
         if projection.local is not None:
             out.update({f"ib_local_{k}": v for k, v in projection.local.state().items()})
         return out
