@@ -123,16 +123,21 @@ def test_immersed_boundary_restart(tmp_path):
                                            "fluid.base_cells=[32, 32, 2]"])
 
 
+def _refined_cylinder_restart_log(tmp_path, regrid_interval: int, *sets) -> str:
+    """The coarse oscillating cylinder on one refined level, run and restarted (the same history), its log."""
+    full = _restarted_cylinder_matches(tmp_path, ["time.end=2.0", "output.checkpoint_interval=4",
+                                                  "fluid.base_cells=[16, 16, 1]",
+                                                  "fluid.refinement={levels: 1, buffer_cells: 2, "
+                                                  f"regrid_interval: {regrid_interval}}}", *sets])
+    return (full / "log.txt").read_text()
+
+
 def test_refined_immersed_boundary_restart(tmp_path):
     """The same on a refined grid (one level around the body and, by default for a no-slip body, where the
     vorticity exceeds 5 % of its peak; regrids every 3 steps): the hierarchy comes back from the checkpointed
     boxes (the vorticity is not in the points), so the restarted run continues bit for bit. Each regrid is
     announced to the coupler as set-up work (the watchdog's first-reply allowance for that step's solve)."""
-    full = _restarted_cylinder_matches(tmp_path, ["time.end=2.0", "output.checkpoint_interval=4",
-                                                  "fluid.base_cells=[16, 16, 1]",
-                                                  "fluid.refinement={levels: 1, buffer_cells: 2, regrid_interval: 3}",
-                                                  "structure.motion.amplitude=[0.004, 0.0, 0.0]"])
-    log = (full / "log.txt").read_text()
+    log = _refined_cylinder_restart_log(tmp_path, 3, "structure.motion.amplitude=[0.004, 0.0, 0.0]")
     assert "fluid: regrid before step 4: set-up work, the watchdog allows its next reply 600 s" in log, log
 
 
@@ -141,9 +146,5 @@ def test_refined_no_penetration_restart_keeps_the_two_level_preconditioner(tmp_p
     preconditioner (the breathing deflation and the local patch operator, ib_local_operator.py), made once
     per grid from the operator at the body's points then. The checkpoint holds it (T, lam, A U and the local
     matrix), so the restarted run takes the same Krylov iterates and continues bit for bit."""
-    full = _restarted_cylinder_matches(tmp_path, ["time.end=2.0", "output.checkpoint_interval=4",
-                                                  "fluid.base_cells=[16, 16, 1]",
-                                                  "fluid.immersed_boundary.constraint=no_penetration",
-                                                  "fluid.refinement={levels: 1, buffer_cells: 2, regrid_interval: 50}"])
-    log = (full / "log.txt").read_text()
+    log = _refined_cylinder_restart_log(tmp_path, 50, "fluid.immersed_boundary.constraint=no_penetration")
     assert "IB projection: local patch operator, radius 2" in log, log
