@@ -65,9 +65,7 @@ class ImpulsiveAddedMass:
             if local_radius > 0:
                 from .ib_local_operator import build_local_operator
 
-                comm = body.comm
-                self.projection.local = build_local_operator(
-                    self.projection, local_radius, log.info if comm is None or comm.Get_rank() == 0 else None)
+                self.projection.local = build_local_operator(self.projection, local_radius, body.comm)
         self.iterations: list[int] = []
         self.wall_time_s = 0.0
 

@@ -30,11 +30,14 @@ coupled run the first try of a step took 7.3 GMRES iterations instead of 26.8.
 """
 from __future__ import annotations
 
+import logging
 import time
 
 import numpy as np
 
 from .ib_deflation import BUILD_RTOL
+
+log = logging.getLogger(__name__)
 
 
 def lattice_offsets(radius: int) -> np.ndarray:
@@ -142,13 +145,12 @@ class TwoLevelPreconditioner:
         return (self.local.solve(rest) + d.basis @ coarse).reshape(values.shape)
 
 
-def build_local_operator(projection, radius: int, log=None) -> LocalPatchOperator:
-    """LocalPatchOperator.probe, timed in the log (rank 0) when `log` is given."""
+def build_local_operator(projection, radius: int, comm=None) -> LocalPatchOperator:
+    """LocalPatchOperator.probe, timed in the log on rank 0 of `comm` (None: serial)."""
     start = time.perf_counter()
     local = LocalPatchOperator.probe(projection, radius)
-    if log is not None:
-        log("IB projection: local patch operator, radius %d: %d patches, %d couplings, %d probes, %.1f s"
-            % (radius, projection.patches.count, local.matrix.nnz,
-               (2 * radius + 1) ** 3 * (1 if projection.normals is not None else 3), time.perf_counter() - start))
+    if comm is None or comm.Get_rank() == 0:
+        log.info("IB projection: local patch operator, radius %d: %d patches, %d couplings, %d probes, %.1f s",
+                 radius, projection.patches.count, local.matrix.nnz,
+                 (2 * radius + 1) ** 3 * (1 if projection.normals is not None else 3), time.perf_counter() - start)
     return local
-

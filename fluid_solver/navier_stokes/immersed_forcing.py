@@ -130,9 +130,7 @@ class ImmersedForcing:
             if saved:
                 projection.local = LocalPatchOperator.from_state(saved)
             else:
-                comm = self.body.comm
-                announce = log.info if comm is None or comm.Get_rank() == 0 else None
-                projection.local = build_local_operator(projection, self.local_radius, announce)
+                projection.local = build_local_operator(projection, self.local_radius, self.body.comm)
 
     def preconditioner_state(self) -> dict[str, np.ndarray]:
         """The current projection's preconditioner for a checkpoint: the deflation's T, lam and A U
