@@ -75,7 +75,7 @@ structure:
     - {name: pluck, type: impulse, point: [9.0, 5.946808, 0.0], force: [1.0e3, 1.0e3, 1.0e3], time: 0.0, duration: 0.01}
   probes:
     - {name: probe, point: [16.0, 5.946808, 0.0]}
-# checkpoints every 25 steps (~1.7 min; 164 MB measured with the IB projection's two-level preconditioner
-# in double precision, ~107 MB with its A U in single since; the last two kept): a stop signal in the middle of a ~4 s coupling
+# checkpoints every 25 steps (~1.5 min; 118 MB each, measured, with the IB projection's two-level preconditioner;
+# the last two kept): a stop signal in the middle of a ~3-4 s coupling
 # iteration leaves no time for a final checkpoint (2 s), so a resumed run repeats at most 25 steps
 output: {dir: results/spool_pluck_navier_stokes, fields_interval: 100, checkpoint_interval: 25, postprocess: true}
