@@ -38,6 +38,11 @@ DEFAULT_OPTIONS = {
 SOLVER_OPTION_PREFIXES = ("ksp_", "pc_", "mg_")
 #: options of the whole PETSc run that the case's strings may hold (inserted without prefix)
 GLOBAL_OPTIONS = ("log_view",)
+#: words of the options KSPSolve itself reads (-ksp_view*, -ksp_converged_reason, -ksp_view_eigenvalues,
+#: -ksp_plot_eigenvalues, ...): only a solver with one of them puts its options into the database at every
+#: solve (27 us a solve; the 2-level Stokes cylinder takes 31 solves per step); the rest are read once,
+#: when the operator is set
+SOLVE_TIME_OPTION_WORDS = ("view", "converged", "eigen", "singular", "final_residual", "plot", "monitor")
 
 
 def environment_options() -> dict:
@@ -111,6 +116,7 @@ class KrylovSolver:
                     database.setValue(key, val)
             if "log_view" in global_options:
                 PETSc.Log.begin()          # PetscFinalize prints the log when -log_view is in the database
+        self._reads_options_at_solve = any(word in key for key in self.options for word in SOLVE_TIME_OPTION_WORDS)
         self.ksp = PETSc.KSP().create(comm=comm)
         self.ksp.setOptionsPrefix(self.prefix)
         self.nullspace = PETSc.NullSpace().create(constant=True, comm=comm) if nullspace else None
@@ -203,7 +209,10 @@ class KrylovSolver:
         self.warm_started = bool(warm_start)
         self.ksp.setInitialGuessNonzero(bool(warm_start))
         t0 = time.perf_counter()
-        with self._options_in_database():          # -ksp_converged_reason, -ksp_view are read here
+        if self._reads_options_at_solve:
+            with self._options_in_database():      # -ksp_converged_reason, -ksp_view are read here
+                self.ksp.solve(rhs, x)
+        else:
             self.ksp.solve(rhs, x)
         self.time_s += time.perf_counter() - t0
         reason = self.ksp.getConvergedReason()
