@@ -40,7 +40,7 @@ SOLVER_OPTION_PREFIXES = ("ksp_", "pc_", "mg_")
 GLOBAL_OPTIONS = ("log_view",)
 #: words of the options KSPSolve itself reads (-ksp_view*, -ksp_converged_reason, -ksp_view_eigenvalues,
 #: -ksp_plot_eigenvalues, ...): only a solver with one of them puts its options into the database at every
-#: solve (27 us a solve; the 2-level Stokes cylinder takes 31 solves per step); the rest are read once,
+#: solve (~15 us a solve, measured; the 2-level Stokes cylinder takes 31 solves per step); the rest are read once,
 #: when the operator is set
 SOLVE_TIME_OPTION_WORDS = ("view", "converged", "eigen", "singular", "final_residual", "plot", "monitor")
 

@@ -44,6 +44,9 @@ def test_setup_options_govern_the_solve_without_the_database():
     assert results[0][0] == results[1][0] > full.solve(b, x), (results[0][0], full.iterations)
     np.testing.assert_array_equal(results[0][1], results[1][1])
     assert not PETSc.Options().hasName("fluid_velocity_ksp_gmres_restart")
+    for ks in (pushed, plain, full):
+        ks.destroy()
+    A.destroy()
 
 
 def test_solve_time_options_are_recognised():
