@@ -3,7 +3,7 @@ key set: the IB projection) on refined grids versus the uniform grid of the same
 run: leaf cells, wall time, cost per leaf cell and step, C_a and damping against the exact Stokes solution.
 
     nice -n 10 .venv/bin/python benchmarks/amr_cylinder.py [--beta 25] [--cells 20] [--steps 80]
-                                                            [--levels 1 2] [--periods 2] [--json]
+                                                            [--levels 1 2] [--periods 2] [--repeat 1] [--json]
 
 Defaults: issue 12's cylinder (beta = 25, KC = 0.13 scaled to D = 0.02 m, f = 0.05 Hz, D/h = 20 on the finest
 level, 80 steps per period), two periods, the force fitted over the second. Every grid is 2^max(levels) finest
@@ -71,21 +71,29 @@ def main(argv=None):
     ap.add_argument("--levels", type=int, nargs="+", default=[1, 2])
     ap.add_argument("--periods", type=int, default=2, help="periods run (the fit takes the last)")
     ap.add_argument("--set", action="append", default=[], help="key=value for the refined runs")
+    ap.add_argument("--repeat", type=int, default=1,
+                    help="run the whole sequence (uniform, then each refined grid) this many times; each "
+                         "repeat's ratios are to its own uniform run, so a host whose speed drifts shows as "
+                         "a spread of ratios rather than a biased one")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
     thickness = 2 ** max(args.levels + [1])
-    rows = [variant(args.beta, args.cells, args.steps, lv, thickness, args.periods, args.set)
-            for lv in [0] + args.levels]
-    ref = rows[0]
-    for r in rows:
-        r["cells_ratio"] = r["leaf_cells"] / ref["leaf_cells"]
-        r["wall_ratio"] = r["wall_s"] / ref["wall_s"]
-        r["cost_ratio"] = r["us_per_leaf_cell_step"] / ref["us_per_leaf_cell_step"]
-        r["C_a_vs_uniform"] = r["C_a"] / ref["C_a"] - 1.0
-        r["damping_vs_uniform"] = r["damping"] / ref["damping"] - 1.0
+    repeats = []
+    for repeat in range(max(args.repeat, 1)):
+        rows = [variant(args.beta, args.cells, args.steps, lv, thickness, args.periods, args.set)
+                for lv in [0] + args.levels]
+        ref = rows[0]
+        for r in rows:
+            r["repeat"] = repeat + 1
+            r["cells_ratio"] = r["leaf_cells"] / ref["leaf_cells"]
+            r["wall_ratio"] = r["wall_s"] / ref["wall_s"]
+            r["cost_ratio"] = r["us_per_leaf_cell_step"] / ref["us_per_leaf_cell_step"]
+            r["C_a_vs_uniform"] = r["C_a"] / ref["C_a"] - 1.0
+            r["damping_vs_uniform"] = r["damping"] / ref["damping"] - 1.0
+        repeats.append(rows)
     if args.json:
         print(json.dumps({"beta": args.beta, "D_over_h": args.cells, "steps_per_period": args.steps,
-                          "load_average": os.getloadavg()[0], "rows": rows}))
+                          "load_average": os.getloadavg()[0], "rows": [r for rows in repeats for r in rows]}))
         return
     h = D / args.cells
     nu = D * D * F / args.beta
@@ -95,12 +103,18 @@ def main(argv=None):
           f"load average {os.getloadavg()[0]:.2f}")
     print("levels  leaf cells  cells/uniform  set-up [s]  wall [s]  wall/uniform  us/(leaf cell step)  "
           "cost/uniform  IB its/step  C_a vs exact  vs uniform  damping vs exact  vs uniform")
-    for r in rows:
+    for r in (r for rows in repeats for r in rows):
         print(f"{r['levels']:6d}  {r['leaf_cells']:10d}  {r['cells_ratio']:13.3f}  {r['setup_s']:10.1f}  {r['wall_s']:8.1f}  "
               f"{r['wall_ratio']:12.3f}  {r['us_per_leaf_cell_step']:19.1f}  {r['cost_ratio']:12.2f}  "
               f"{r['projection_iterations_per_step']:11.1f}  {100 * r['C_a_vs_exact']:+11.2f} %  "
               f"{100 * r['C_a_vs_uniform']:+8.2f} %  {100 * r['damping_vs_exact']:+15.2f} %  "
               f"{100 * r['damping_vs_uniform']:+8.2f} %")
+    if len(repeats) > 1:
+        for k, lv in enumerate(args.levels, start=1):
+            costs = [rows[k]["cost_ratio"] for rows in repeats]
+            walls = [rows[k]["wall_ratio"] for rows in repeats]
+            print(f"{lv} level(s), {len(repeats)} repeats: cost/uniform {min(costs):.2f}-{max(costs):.2f} "
+                  f"(median {float(np.median(costs)):.2f}), wall/uniform {min(walls):.3f}-{max(walls):.3f}")
 
 
 if __name__ == "__main__":
