@@ -3,6 +3,7 @@ import numpy as np
 import pytest
 
 from fluid_solver.navier_stokes.amr import boxes as bx
+from fluid_solver.navier_stokes.amr import tagging
 from fluid_solver.navier_stokes.amr.clustering import berger_rigoutsos, efficiencies
 from fluid_solver.navier_stokes.amr.hierarchy import balance, build_hierarchy
 from fluid_solver.navier_stokes.amr.tagging import (buffer_tags, surface_radius, surface_tags, tag_near_points,
@@ -28,6 +29,29 @@ def test_tag_near_points_matches_brute_force(norm, p):
     d = np.linalg.norm(centres[:, None, :] - pts[None], ord=p, axis=2).min(axis=1)
     expect = idx[d <= radius]
     assert np.array_equal(np.unique(tags, axis=0), expect)
+
+
+@pytest.mark.parametrize("periodic", [(False, False, False), (True, False, True)])
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_painted_boxes_equal_the_sparse_kdtree_tags(periodic, seed):
+    """The max norm's dense painting of per-point index boxes gives the sparse dilation + cKDTree path's
+    tags exactly, also with periodic images, points outside the domain and a radius wider than a period."""
+    rng = np.random.default_rng(seed)
+    pts = X0 + rng.uniform(-0.1, 1.1, (50, 3)) * CELLS * DX           # some beyond the domain's faces
+    for radius in (0.03, 0.08, 0.4):                                   # 0.4 > the z period (0.25)
+        dense = tag_near_points(pts, X0, DX, CELLS, radius, "max", periodic)
+        images = tagging.periodic_point_images(pts, X0, CELLS * DX, radius, periodic)
+        sparse = tagging._near_points_sparse(images, X0, DX, CELLS, radius, "max")
+        assert dense.shape[0] > 0
+        assert np.array_equal(dense, sparse)
+
+
+def test_dense_painting_falls_back_to_the_sparse_path_for_huge_bounding_boxes(monkeypatch):
+    pts = circle()
+    expect = tag_near_points(pts, X0, DX, CELLS, 0.08, "max")
+    monkeypatch.setattr(tagging, "DENSE_TAG_BOX_CELLS", 10)
+    assert tagging._painted_boxes(pts, X0, DX, CELLS, 0.08) is None
+    assert np.array_equal(tag_near_points(pts, X0, DX, CELLS, 0.08, "max"), expect)
 
 
 def test_surface_radius_covers_kernel_support_and_buffer():

@@ -187,13 +187,20 @@ def prolongation_general(fine: LeafNumbering, coarse: LeafNumbering, dirichlet, 
 
 
 def levels(h: AMRHierarchy, bounds, max_coarse_cells: int = 512, mode: str = "all", rank: int | None = None,
-           covered: str = "pair"):
+           covered: str = "pair", min_coarse_cells: int = 64):
     """(operators -M, prolongations P_k (level k+1 <- level k), sizes (n_local, n_global)), finest first.
 
     mode 'all': coarsen the whole hierarchy while the base can be halved (each MG level ~8x smaller),
     then remove the finest level per MG level; 'finest': only remove the finest level per MG level.
     rank: assemble only that rank's rows (parallel: every level's numbering is contiguous per rank);
-    in parallel the base is coarsened only as long as it can be halved on every axis."""
+    in parallel the base is coarsened only as long as it can be halved on every axis.
+    Serial: the base is then coarsened uniformly down to max_coarse_cells, and on to min_coarse_cells as
+    long as every axis with more than one cell is halved. The coarse solve is dense (SVD with the constant
+    null space, else LU) and costs n^2 per application: 400 cells were a third of the V-cycle on the
+    2-level Stokes cylinder's 6 192 (pressure solve 8.0 -> 5.3 ms at 25 cells, same 9 iterations; KSP
+    set-up 0.28 -> 0.07 s). A level halved along some axes only is anisotropic and smooths poorly, so it
+    stays the exact one: the 1-level cylinder's 10 x 10 x 2 took 13 iterations as the coarsest level and 21
+    with a 5 x 5 x 2 below it."""
     from ..multigrid import coarsen_counts, prolongation_1d
     parallel = h.n_ranks > 1
     if parallel and rank is None:
@@ -231,10 +238,12 @@ def levels(h: AMRHierarchy, bounds, max_coarse_cells: int = 512, mode: str = "al
         fine, h = coarse, truncated(h, n)
     h, fine = halve_whole_hierarchy(h, fine, lambda h: parallel)   # the base, halved while possible
     cells = tuple(int(c) for c in h.levels[0].cells)     # serial: uniform (semi-)coarsening of the base
-    while not parallel and int(np.prod(cells)) > max_coarse_cells:
+    while not parallel and int(np.prod(cells)) > min_coarse_cells:
         nxt = coarsen_counts(cells)
         if nxt is None:
             break
+        if int(np.prod(cells)) <= max_coarse_cells and any(c > 1 and n == c for c, n in zip(cells, nxt)):
+            break                                        # below max_coarse_cells: full halvings only
         P1 = [sp.identity(cells[a], format="csr") if nxt[a] == cells[a]
               else prolongation_1d(nxt[a], h.periodic[a], dirichlet[a]) for a in range(3)]
         Ps.append(sp.kron(P1[0], sp.kron(P1[1], P1[2]), format="csr"))
