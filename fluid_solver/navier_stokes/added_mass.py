@@ -46,14 +46,18 @@ class ImpulsiveAddedMass:
     one unknown per point), weighted L2; max_iterations: per right-hand side; force_spacing: side [m] of the
     force patches (ForcePatches; 0: one force unknown per point); deflation: deflate the breathing modes
     on a refined grid (fluid.immersed_boundary.projection_deflation); local_radius: with it, the two-level
-    preconditioner's local patch operator (ib_local_operator.py; 0: none)."""
+    preconditioner's local patch operator (ib_local_operator.py; 0: none); reference_positions: (nL, 3) [m]
+    that assign the points to force patches (None: where they are now; the time stepping's IB projection
+    takes the body at rest, and with the same patches it can reuse this operator's preconditioner)."""
 
     def __init__(self, solver, body, kinematics: np.ndarray, rtol: float, max_iterations: int,
-                 force_spacing: float = 0.0, deflation: bool = True, local_radius: int = 0):
+                 force_spacing: float = 0.0, deflation: bool = True, local_radius: int = 0,
+                 reference_positions=None):
         self.solver, self.body = solver, body
         self.kinematics = np.array(kinematics, dtype=float).reshape(-1, 12)
         self.rtol, self.max_iterations = float(rtol), int(max_iterations)
-        self.projection = ConstrainedProjection(solver, body, force_spacing, rtol)
+        self.projection = ConstrainedProjection(solver, body, force_spacing, rtol,
+                                                reference_positions=reference_positions)
         self.patches = self.projection.patches
         if deflation and not self.patches.identity and self.projection.solve == self.projection.gmres:
             # GMRES (refined grid): deflate the breathing modes (ib_deflation.py), one pressure solve per

@@ -69,6 +69,7 @@ class ImmersedForcing:
         self.local_radius = int(local_radius)
         self.announce_setup = announce_setup or (lambda what: None)
         self._restored_preconditioner = None     # (arrays, regrids) of a checkpoint, for the next projection made
+        self._offered_preconditioner = None      # (grid, patch index, deflation, local) of `offer_preconditioner`
         self._projection = None
         self._projection_grid = None
         # F_L of the last call per step index (solver.steps at the call): the step's last coupling iteration
@@ -105,16 +106,42 @@ class ImmersedForcing:
         self._projection.refresh()
         return self._projection
 
+    def offer_preconditioner(self, solver, projection) -> None:
+        """Let the next projection made on the solver's current grid take the deflation and local operator
+        of `projection` (the added-mass operator's, made just before the first step) instead of making its
+        own: the same Schur complement C J P S C^T (neither has the viscous H^-1 in it) on the same patches,
+        made at the body's points at the start rather than at the first coupling iteration's. Saves the
+        (2 local_radius + 1)^3 probes and the beam nodes' pressure solves once more (~70-100 s of the
+        seed spool's start). Not taken when the patches differ or the grid changed in between."""
+        self._offered_preconditioner = ((id(solver.discretisation), solver.regrids), projection.patches.index.copy(),
+                                        projection.deflation, projection.local)
+
+    def _adopt_offered(self, projection) -> bool:
+        """Take the offered preconditioner if it was made on this projection's grid and patches and has the
+        parts this forcing would make (see offer_preconditioner)."""
+        offered, self._offered_preconditioner = self._offered_preconditioner, None
+        if offered is None:
+            return False
+        grid, index, deflation, local = offered
+        if (grid != self._projection_grid or not np.array_equal(index, projection.patches.index)
+                or (deflation is not None) != self.deflation or (local is not None) != (self.local_radius > 0)):
+            return False
+        projection.deflation, projection.local = deflation, local
+        return True
+
     def _precondition(self, projection) -> None:
         """Set the projection's GMRES preconditioner: the breathing-mode deflation (one pressure solve per
         beam node) and the local patch operator ((2 local_radius + 1)^3 probes), made with its operator at
         the body's points now, or a checkpoint's after a restart (made on this very grid), so a restarted
-        run continues bit for bit. (A checkpoint of an older fsi without some part: that part is made.)"""
+        run continues bit for bit (a checkpoint of an older fsi without some part: that part is made), or
+        the one offered by the added-mass operator (offer_preconditioner)."""
         from .ib_deflation import BreathingDeflation
         from .ib_local_operator import LocalPatchOperator, build_local_operator
 
         restored, self._restored_preconditioner = self._restored_preconditioner, None
         arrays = restored[0] if restored is not None and restored[1] == self._projection_grid[1] else {}
+        if not arrays and self._adopt_offered(projection):
+            return
         interface_map = self.body.interface_map
         if self.deflation:
             if "ib_deflation_coarse" in arrays and ("ib_deflation_image" in arrays or self.local_radius == 0):

@@ -184,3 +184,30 @@ def test_breathing_deflation_and_the_two_level_preconditioner_keep_the_answer_an
     scale = np.abs(plain[0, :, 0]).max()
     np.testing.assert_allclose(deflated, plain, rtol=0, atol=operator.rtol * scale)
     np.testing.assert_allclose(two_level, plain, rtol=0, atol=operator.rtol * scale)
+
+
+def test_the_time_steps_ib_projection_takes_the_added_mass_operators_preconditioner():
+    """A refined grid with the added-mass operator made first (the coupler's initial Jacobian): the first
+    step's IB projection takes its deflation and local patch operator (the same Schur complement on the same
+    patches, both assigned at rest) instead of probing them again, holds its constraint with them, and
+    checkpoints them; an offer from another grid is not taken."""
+    from fsi_cases import run_prescribed
+
+    case, structure = cylinder_case(16, 100, extra=["fluid.immersed_boundary.constraint=no_penetration",
+                                                    *refined_overrides(16, levels=1)])
+    fluid = NavierStokesParticipant(case["fluid"], case_dir=ROOT)
+    fluid.initialize(structure.interface(), structure.initial_kinematics())
+    fluid.added_mass_loads(_translations(structure.interface().n_nodes)[:1])
+    made = fluid._added_mass.projection
+    run_prescribed(fluid, structure, 2, case["time"]["dt"], initialize=False)
+    stepping = fluid.forcing.projection_for(fluid.solver)
+    assert stepping is not made
+    assert stepping.deflation is made.deflation and stepping.local is made.local
+    assert fluid.forcing.last_residual <= fluid.forcing.rtol
+    state = fluid.forcing.preconditioner_state()
+    np.testing.assert_array_equal(state["ib_local_data"], made.local.matrix.data)
+    # an offer made on another grid (a regrid in between) is declined: the projection makes its own
+    fluid.forcing.offer_preconditioner(fluid.solver, made)
+    grid, index, deflation, local = fluid.forcing._offered_preconditioner
+    fluid.forcing._offered_preconditioner = ((grid[0], grid[1] - 1), index, deflation, local)
+    assert not fluid.forcing._adopt_offered(stepping)
