@@ -23,7 +23,7 @@ import logging
 import numpy as np
 
 from ..immersed_boundary.forcing import ForcingResult
-from .ib_projection import ConstrainedProjection
+from .ib_projection import PRESSURE_RTOL_FACTOR, ConstrainedProjection
 
 log = logging.getLogger(__name__)
 
@@ -215,8 +215,14 @@ class ImmersedForcing:
         u_star_now = [u_star[d].getArray(readonly=True).copy() for d in range(3)]
         interpolated = self._start_from_last_try(solver, projection, attempt, u_star_now)
         start_pressure = None
+        # the start's and the result's viscous solves to the inner pressure solves' tolerance, not the
+        # Helmholtz KSP's own 1e-10: an error there is an error of the constraint residual (the start) or
+        # of the velocity change (the result), both held to rtol only (the 2-level Stokes cylinder: 18 ->
+        # 8 iterations for each of these solves)
+        inner = PRESSURE_RTOL_FACTOR * self.rtol
         if interpolated is None:
-            interpolated = projection.apply(patches.to_points(start), base=u_star, diffusion=diffusion)
+            interpolated = projection.apply(patches.to_points(start), base=u_star, diffusion=diffusion,
+                                            inner_rtol=inner)
             start_pressure = projection.last_pressure.getArray(readonly=True).copy()
         residual = target - interpolated                   # C U - C J P (u* + S C^T x0)
         scale = max(projection.norm(patches.mean(target)), projection.norm(patches.mean(interpolated)))
@@ -236,7 +242,7 @@ class ImmersedForcing:
         solver.forcing_pressure = (("absolute", a0 * start_pressure + change) if start_pressure is not None
                                    else ("increment", change))
         x = patches.to_points(z)
-        field = projection.correction(x, diffusion)
+        field = projection.correction(x, diffusion, inner_rtol=inner)
         for d in range(3):
             u_star[d].setArray(u_star[d].getArray(readonly=True) + field[d])
         force = a0 * projection.to_force(x)                   # F_L [m/s^2]
