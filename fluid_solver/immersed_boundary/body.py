@@ -69,6 +69,11 @@ class ImmersedBody:
                 inside &= (positions[:, a] >= lower[a]) & (positions[:, a] <= upper[a])
         return inside.astype(np.float64)
 
+    def rest_positions(self) -> np.ndarray:
+        """(m, 3) the points [m] with the beam undeformed: what force patches are assigned by, so that a
+        restart, a regrid and every operator made on the body share them."""
+        return self.interface_map.point_motion(np.zeros((self.interface.n_nodes, 12)))[0]
+
     def move(self, kinematics: np.ndarray) -> None:
         """Place the points for node kinematics (n, 12); rebuild J and S only if a point moved (refill
         their weights only if every point stayed within its stencils)."""

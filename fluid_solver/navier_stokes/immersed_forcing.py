@@ -96,9 +96,8 @@ class ImmersedForcing:
                 self._projection.destroy()
             # patches of the points at rest, whatever the body's position when (re)built: a restarted run and
             # a regrid keep the uninterrupted run's patches
-            rest = self.body.interface_map.point_motion(np.zeros((self.body.interface.n_nodes, 12)))[0]
             self._projection = ConstrainedProjection(solver, self.body, self.force_spacing, self.rtol,
-                                                     reference_positions=rest)
+                                                     reference_positions=self.body.rest_positions())
             self._projection_grid = grid
             if (self.deflation or self.local_radius > 0) and self._projection.solve == self._projection.gmres:
                 self.announce_setup(f"the IB projection's preconditioner before step {solver.steps + 1}")

@@ -258,13 +258,12 @@ class NavierStokesParticipant(FluidSolver):
 
             ib = immersed_boundary_config(self.config)
             self.body.move(self._kin_now)
-            rest = self.body.interface_map.point_motion(np.zeros((self.n_nodes, 12)))[0]
             self._added_mass = ImpulsiveAddedMass(self.solver, self.body, self._kin_now, ib["operator_rtol"],
                                                   ib["operator_max_iterations"],
                                                   ib["operator_force_spacing"] * finest_spacing(self.config),
                                                   deflation=ib["projection_deflation"],
                                                   local_radius=ib["projection_local_radius"],
-                                                  reference_positions=rest)
+                                                  reference_positions=self.body.rest_positions())
             if self.forcing is not None and self.forcing.method == "projection":
                 self.forcing.offer_preconditioner(self.solver, self._added_mass.projection)
         return self._added_mass.loads(accelerations)

@@ -6,7 +6,7 @@ level whose index space would not fit in memory (level 2 of a large base grid) i
 `tag_near_points`: cells whose centre lies within `radius` [m] of any Lagrangian point, in the max norm
 (default: the regularised delta kernels are tensor products, so their support is a cube) or the Euclidean
 norm. In the max norm the cells near one point are an index box, and the union of the points' boxes is
-painted on a dense difference array over their bounding box (8 scatter-adds and 3 prefix sums); otherwise
+painted on a dense difference array over their bounding box (counts at the 8 corners, 3 prefix sums); otherwise
 (or when that bounding box is very large) candidates come from a sparse separable dilation of the points'
 own cells and the exact test is a cKDTree query. `surface_radius` gives the radius that puts the whole
 kernel support of every point, plus `buffer_cells`, on the finest level.
@@ -57,8 +57,8 @@ def periodic_point_images(pts, x0, length, radius, periodic):
     return pts
 
 
-#: the largest bounding box (cells) painted densely by `tag_near_points` (int64 counts: 32 MB per array);
-#: larger ones take the sparse path
+#: the largest bounding box (cells) painted densely by `tag_near_points` (int64 counts: 32 MB per array, a
+#: few of them at once); larger ones take the sparse path
 DENSE_TAG_BOX_CELLS = 4_000_000
 
 
@@ -82,8 +82,8 @@ def tag_near_points(points, x0, dx, cells, radius: float, norm: str = "max", per
 def _painted_boxes(pts, x0, dx, cells, radius: float) -> np.ndarray | None:
     """The max-norm tags as the union of the points' index boxes (cells whose centre x0 + (i + 1/2) dx
     lies in [p - r, p + r] per axis), or None when their bounding box exceeds DENSE_TAG_BOX_CELLS. Measured
-    on the 2-level Stokes cylinder (252 points): 0.5 ms per regrid check against 16 ms for the sparse
-    path, whose sorts dominate."""
+    on the 2-level Stokes cylinder's surface tags (252 points, both levels): 0.9 ms per regrid check
+    against 16 ms for the sparse path, whose sorts dominate (both beside another job)."""
     r = radius * (1.0 + 1e-12)                     # the sparse path's cKDTree bound
     lo = np.maximum(np.ceil((pts - r - x0) / dx - 0.5).astype(np.int64), 0)
     hi = np.minimum(np.floor((pts + r - x0) / dx - 0.5).astype(np.int64), cells - 1)
