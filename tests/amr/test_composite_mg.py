@@ -111,8 +111,9 @@ def test_coarsen_all_is_nested_and_general_prolongation_is_linear_exact():
 
 @pytest.mark.parametrize("mode", ["all", "finest"])
 def test_composite_multigrid_on_a_pipe(mode):
-    """3D pipe-like hierarchy (34448 leaves). Measured (rtol 1e-8): GMRES 8 ('all': MG level sizes
-    34448, 4992, 680, 288, 64) and 7 ('finest': 34448, 11152, 4096, 512). Limit: measured + 2."""
+    """3D pipe-like hierarchy (34448 leaves). Measured (rtol 1e-8, 2026-12-18): GMRES 10 ('all': MG level
+    sizes 34448, 4992, 680, 288, 64; the same with the code of 2026-12-17, which this docstring gave as 8)
+    and 7 ('finest': 34448, 11152, 4096, 512; outflow faces, so no coarsening below 512). Limit: measured + 2."""
     from fluid_solver.navier_stokes.amr.composite_mg import levels
     h = pipe_hierarchy()
     bounds = Boundaries({"x_min": "outflow", "x_max": "outflow", "z_min": "periodic", "z_max": "periodic"})
@@ -124,7 +125,7 @@ def test_composite_multigrid_on_a_pipe(mode):
     opts = {"ksp_type": "gmres", "ksp_rtol": "1e-8", "ksp_norm_type": "unpreconditioned",
             "mg_levels_ksp_type": "chebyshev", "mg_levels_pc_type": "jacobi", "mg_coarse_pc_type": "lu"}
     reason, it, _ = krylov_pipe(PETSc, h, bounds, opts, mode)
-    assert reason > 0 and it <= 10, it
+    assert reason > 0 and it <= {"all": 12, "finest": 9}[mode], it
 
 
 def krylov_pipe(PETSc, h, bounds, options, mode):
@@ -140,3 +141,21 @@ def krylov_pipe(PETSc, h, bounds, options, mode):
     out = reason, its, [m.shape[0] for m in mats]
     ksp.destroy()
     return out
+
+
+@pytest.mark.parametrize("base,with_null_space,with_outflow", [
+    ((40, 40, 1), [1600, 400, 100, 25], [1600, 400]),   # every axis with cells halved: on below 512, to <= 64
+    ((40, 40, 2), [3200, 800, 200], [3200, 800, 200]),  # z = 2 is not halved: 200 stays the (exact) coarsest
+])
+def test_serial_base_coarsens_below_512_cells_only_by_full_halvings(base, with_null_space, with_outflow):
+    """With the constant null space (no outflow) the coarse solve is a dense SVD, n^2 per application, so
+    the serial base is coarsened on to 64 cells as long as every axis with more than one cell is halved; a
+    semi-coarsened (anisotropic) level stays the coarsest instead. With an outflow face (sparse LU) the
+    coarsening stops at 512 as before."""
+    from fluid_solver.navier_stokes.amr.hierarchy import AMRHierarchy
+    h = AMRHierarchy.from_boxes(np.zeros(3), np.array([1.0, 1.0, 0.05]), np.array(base), [], (False, False, True))
+    closed = Boundaries({"z_min": "periodic", "z_max": "periodic"})
+    outflow = Boundaries({"x_min": "outflow", "z_min": "periodic", "z_max": "periodic"})
+    assert closed.pressure_has_null_space and not outflow.pressure_has_null_space
+    assert [m.shape[0] for m in levels(h, closed)[0]] == with_null_space
+    assert [m.shape[0] for m in levels(h, outflow)[0]] == with_outflow

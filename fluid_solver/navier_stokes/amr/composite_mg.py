@@ -194,13 +194,14 @@ def levels(h: AMRHierarchy, bounds, max_coarse_cells: int = 512, mode: str = "al
     then remove the finest level per MG level; 'finest': only remove the finest level per MG level.
     rank: assemble only that rank's rows (parallel: every level's numbering is contiguous per rank);
     in parallel the base is coarsened only as long as it can be halved on every axis.
-    Serial: the base is then coarsened uniformly down to max_coarse_cells, and on to min_coarse_cells as
-    long as every axis with more than one cell is halved. The coarse solve is dense (SVD with the constant
-    null space, else LU) and costs n^2 per application: 400 cells were a third of the V-cycle on the
-    2-level Stokes cylinder's 6 192 (pressure solve 8.0 -> 5.3 ms at 25 cells, same 9 iterations; KSP
-    set-up 0.28 -> 0.07 s). A level halved along some axes only is anisotropic and smooths poorly, so it
+    Serial: the base is then coarsened uniformly down to max_coarse_cells and, when the pressure has the
+    constant null space, on to min_coarse_cells as long as every axis with more than one cell is halved.
+    That coarse solve is then a dense SVD whose application costs n^2: 400 cells were a third of the V-cycle
+    on the 2-level Stokes cylinder's 6 192 (pressure solve 8.0 -> 5.3 ms at 25 cells, same 9 iterations;
+    KSP set-up 0.28 -> 0.07 s). A level halved along some axes only is anisotropic and smooths poorly, so it
     stays the exact one: the 1-level cylinder's 10 x 10 x 2 took 13 iterations as the coarsest level and 21
-    with a 5 x 5 x 2 below it."""
+    with a 5 x 5 x 2 below it. (Without the null space the coarse LU is sparse and cheap: the pipe below
+    took 8 iterations instead of 7 with a 64-cell level under its 512.)"""
     from ..multigrid import coarsen_counts, prolongation_1d
     parallel = h.n_ranks > 1
     if parallel and rank is None:
@@ -238,7 +239,8 @@ def levels(h: AMRHierarchy, bounds, max_coarse_cells: int = 512, mode: str = "al
         fine, h = coarse, truncated(h, n)
     h, fine = halve_whole_hierarchy(h, fine, lambda h: parallel)   # the base, halved while possible
     cells = tuple(int(c) for c in h.levels[0].cells)     # serial: uniform (semi-)coarsening of the base
-    while not parallel and int(np.prod(cells)) > min_coarse_cells:
+    smallest = min_coarse_cells if bounds.pressure_has_null_space else max_coarse_cells
+    while not parallel and int(np.prod(cells)) > smallest:
         nxt = coarsen_counts(cells)
         if nxt is None:
             break
