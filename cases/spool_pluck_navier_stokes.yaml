@@ -45,7 +45,8 @@ fluid:
   boundaries: {x_min: outflow, x_max: outflow, y_min: wall, y_max: outflow, z_min: outflow, z_max: outflow}
   refinement: {levels: 3, buffer_cells: 2, regrid_interval: 10, efficiency: 0.5, min_box_size: 4}
   # the IB projection (0.3 h retraction); its two-level preconditioner's local operator over 3 lattice cubes,
-  # not the default 2: 343 probes instead of 125 (+~110 s of set-up in all, two builds), and on the seed
+  # not the default 2: 343 probes instead of 125 (+~60-90 s of set-up: one build, which the first step takes
+  # over from the added-mass operator), and on the seed
   # spool 6.0 / 2.7 / 0.3 IB Krylov iterations on a step's tries 1 / 2 / 3 instead of 7.3 / 3.0 / 0.6:
   # 3.76 s per step against 4.71 s, both on 2026-12-18 (benchmarks/spool_coupled_iteration.py, docs/fsi.md)
   immersed_boundary: {surface: generated, kernel: roma3, constraint: no_penetration, projection_local_radius: 3}

@@ -88,9 +88,14 @@ class ImmersedForcing:
             self._project(solver, u_star, a0)
 
     # -- the IB projection ------------------------------------------------------------------------------
+    @staticmethod
+    def _grid_key(solver) -> tuple:
+        """What identifies the solver's current grid: a composite grid regrids in place."""
+        return id(solver.discretisation), solver.regrids
+
     def projection_for(self, solver) -> ConstrainedProjection:
         """The constrained projection on the solver's current grid (made again after a regrid)."""
-        grid = (id(solver.discretisation), solver.regrids)     # a composite grid regrids in place
+        grid = self._grid_key(solver)
         if self._projection is None or self._projection_grid != grid:
             if self._projection is not None:
                 self._projection.destroy()
@@ -112,7 +117,7 @@ class ImmersedForcing:
         made at the body's points at the start rather than at the first coupling iteration's. Saves the
         (2 local_radius + 1)^3 probes and the beam nodes' pressure solves once more (~70-100 s of the
         seed spool's start). Not taken when the patches differ or the grid changed in between."""
-        self._offered_preconditioner = ((id(solver.discretisation), solver.regrids), projection.patches.index.copy(),
+        self._offered_preconditioner = (self._grid_key(solver), projection.patches.index.copy(),
                                         projection.deflation, projection.local)
 
     def _adopt_offered(self, projection) -> bool:
