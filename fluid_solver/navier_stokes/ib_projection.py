@@ -114,6 +114,7 @@ class ConstrainedProjection:
         # coefficient (see pressure_change)
         self.pressure_change = solver.p.duplicate()
         self._frozen = [np.asarray(self.grid.dir_mask[d], dtype=bool).ravel() for d in range(3)]
+        self._divergence_per_velocity = None
         self.solves = 0
         self.pressure_iterations = 0
         self.deflation = None                  # GMRES's preconditioner (ib_deflation.BreathingDeflation)
@@ -169,10 +170,15 @@ class ConstrainedProjection:
             comm.Allreduce(MPI.IN_PLACE, velocity, op=MPI.SUM)
         return self.constrain(velocity)
 
-    def project(self, vecs, inner_rtol: float | None = None) -> None:
+    def project(self, vecs, inner_rtol: float | None = None, velocity_tolerance: float | None = None) -> None:
         """vecs <- P vecs: one pressure solve at relative tolerance inner_rtol (default PRESSURE_RTOL_FACTOR
         rtol; the time step's 1e-10 is for the divergence over thousands of steps; measured on the
-        cylinder's added mass: C_a changes by 1e-8)."""
+        cylinder's added mass: C_a changes by 1e-8). velocity_tolerance [m/s]: the RMS velocity error the
+        solve may leave instead, the residual c velocity_tolerance (c: `divergence_per_velocity`), as a
+        relative tolerance between inner_rtol and PRESSURE_RTOL_FACTOR. Why: a field whose divergence
+        nearly cancels (the start u* + S C^T x0 of a step, u* holding the last pressure's gradient) has a
+        right-hand side far below c times its velocity scale (the seed spool: ~1e-3 of it), and a tolerance
+        relative to it asks for far more than the constraint can use."""
         if inner_rtol is None:
             inner_rtol = PRESSURE_RTOL_FACTOR * self.rtol
         grid = self.grid
@@ -180,6 +186,9 @@ class ConstrainedProjection:
         for d in range(3):
             grid.D_proj[d].multAdd(vecs[d], self._rhs, self._rhs)
         self._rhs.scale(-1.0)
+        if velocity_tolerance is not None and velocity_tolerance > 0.0:
+            allowed = self.divergence_per_velocity() * velocity_tolerance / max(self._rhs.norm(), 1e-300)
+            inner_rtol = max(inner_rtol, min(PRESSURE_RTOL_FACTOR, allowed))
         self._phi.set(0.0)
         with _relative_tolerance(grid.pressure_ksp.ksp, inner_rtol):
             grid.pressure_ksp.solve(self._rhs, self._phi)
@@ -188,6 +197,27 @@ class ConstrainedProjection:
         for d in range(3):
             grid.G[d].mult(self._phi, self._tmp[d])
             vecs[d].axpy(-1.0, self._tmp[d])
+
+    def divergence_per_velocity(self) -> float:
+        """c: the 2-norm of the pressure right-hand side D S C^T y per unit weighted RMS of y [m/s], for a
+        fixed pseudo-random y on the patches (once per projection). It converts a velocity error into the
+        pressure solve's residual: a relative residual e of the solve for D S C^T y leaves a velocity error
+        of about e |y|, whatever the pattern: measured, this ratio varied by +-3 % over a step's Krylov
+        directions on the seed spool (34 092 points) and by +-10 % over random patterns on the 64 patches of
+        the D/h = 16 cylinder."""
+        if self._divergence_per_velocity is None:
+            shape = (self.patches.count,) if self.normals is not None else (self.patches.count, 3)
+            y = np.random.default_rng(0).standard_normal(shape) * (self.patch_weights() > 0)
+            field = [v.duplicate() for v in self._vec]           # the work vectors may hold a caller's field
+            rhs = self._rhs.duplicate()
+            rhs.set(0.0)
+            for d, values in enumerate(self.spread(self.patches.to_points(y))):
+                field[d].setArray(values)
+                self.grid.D_proj[d].multAdd(field[d], rhs, rhs)
+            self._divergence_per_velocity = rhs.norm() / max(self.norm(y), 1e-300)
+            for v in field + [rhs]:
+                v.destroy()
+        return self._divergence_per_velocity
 
     @property
     def last_pressure(self):
@@ -211,17 +241,18 @@ class ConstrainedProjection:
             out.append(self._vec[d].getArray(readonly=True).copy())
         return out
 
-    def apply(self, x: np.ndarray, base=None, diffusion=None, inner_rtol: float | None = None) -> np.ndarray:
+    def apply(self, x: np.ndarray, base=None, diffusion=None, inner_rtol: float | None = None,
+              velocity_tolerance: float | None = None) -> np.ndarray:
         """C J P (base + S C^T x) for point unknowns x (base: three Vecs, default 0); with `diffusion`
         (see `correction`) C J P (base + H^-1 S C^T x); inner_rtol: the pressure solve's (see `project`) and
-        the Helmholtz solves' (None: theirs)."""
+        the Helmholtz solves' (None: theirs); velocity_tolerance: the pressure solve's, see `project`."""
         change = self.correction(x, diffusion, inner_rtol)
         for d in range(3):
             if base is None:
                 self._vec[d].setArray(change[d])
             else:
                 self._vec[d].setArray(base[d].getArray(readonly=True) + change[d])
-        self.project(self._vec, inner_rtol)
+        self.project(self._vec, inner_rtol, velocity_tolerance)
         return self.interpolate(self._vec)
 
     def inner_rtol(self, tolerance: float, residual_norm: float) -> float:

@@ -225,8 +225,13 @@ class ImmersedForcing:
         # 8 iterations for each of these solves)
         inner = PRESSURE_RTOL_FACTOR * self.rtol
         if interpolated is None:
+            # the start's pressure solve to the velocity error an apply of coefficient 1 may leave
+            # (ConstrainedProjection.inner_rtol), PRESSURE_RTOL_FACTOR tol, with the points' velocities as
+            # the scale (the solve's scale is at least theirs): its right-hand side nearly cancels (see
+            # ConstrainedProjection.project; the seed spool: 8 -> 5 multigrid iterations)
+            start_tolerance = PRESSURE_RTOL_FACTOR * self.rtol * projection.norm(patches.mean(target))
             interpolated = projection.apply(patches.to_points(start), base=u_star, diffusion=diffusion,
-                                            inner_rtol=inner)
+                                            inner_rtol=inner, velocity_tolerance=start_tolerance)
             start_pressure = projection.last_pressure.getArray(readonly=True).copy()
         residual = target - interpolated                   # C U - C J P (u* + S C^T x0)
         scale = max(projection.norm(patches.mean(target)), projection.norm(patches.mean(interpolated)))

@@ -58,6 +58,38 @@ def test_cylinder_in_a_square_box_has_the_potential_flow_added_mass(cylinder16):
     assert np.allclose(again, 2.0 * loads, rtol=1e-5, atol=1e-9 * displaced)
 
 
+def test_a_pressure_solve_to_a_velocity_tolerance_meets_it_on_a_field_whose_divergence_cancels(cylinder16):
+    """ConstrainedProjection.project(velocity_tolerance=): a divergence-free field of velocity scale U plus
+    1e-4 of a force field (the start u* + S C^T x0 of a step, whose divergence nearly cancels) needs its
+    pressure only to 1e-6 U at the points, and a tolerance relative to its small right-hand side asks for
+    far more. Measured: 4 multigrid iterations instead of 12, the velocity error 0.035 of the tolerance
+    (the residual-to-error conversion is an estimate, conservative here)."""
+    fluid, n, _ = cylinder16
+    fluid.added_mass_loads(_translations(n))
+    projection = fluid._added_mass.projection
+    patches, ksp = projection.patches, projection.grid.pressure_ksp
+    rng = np.random.default_rng(5)
+    shape = (patches.count,) if projection.normals is not None else (patches.count, 3)
+    base = [v.duplicate() for v in projection.solver.u]
+    for d, values in enumerate(projection.spread(patches.to_points(rng.standard_normal(shape)))):
+        base[d].setArray(values)
+    projection.project(base, inner_rtol=1e-13)                  # divergence free: P S C^T x
+    scale = projection.norm(patches.mean(projection.interpolate(base)))
+    small = patches.to_points(1e-4 * rng.standard_normal(shape))
+    exact = projection.apply(small, base=base, inner_rtol=1e-13)
+    tolerance = 1e-6 * scale
+    relative = projection.apply(small, base=base, inner_rtol=1e-8)
+    iterations_relative = ksp.iterations
+    velocity = projection.apply(small, base=base, inner_rtol=1e-8, velocity_tolerance=tolerance)
+    iterations_velocity = ksp.iterations
+    assert projection.norm(patches.mean(velocity - exact)) <= tolerance
+    assert projection.norm(patches.mean(relative - exact)) <= tolerance
+    assert iterations_velocity < iterations_relative / 2, (iterations_velocity, iterations_relative)
+    assert projection.divergence_per_velocity() > 0.0
+    for v in base:
+        v.destroy()
+
+
 def test_the_operator_is_symmetric(cylinder16):
     """Green's reciprocity: the work of shape i's loads on shape j equals that of j's on i. Two shapes that
     couple (x translation, and a tilt about y: x velocity growing along the axis)."""
