@@ -182,9 +182,7 @@ class ConstrainedProjection:
         if inner_rtol is None:
             inner_rtol = PRESSURE_RTOL_FACTOR * self.rtol
         grid = self.grid
-        self._rhs.set(0.0)
-        for d in range(3):
-            grid.D_proj[d].multAdd(vecs[d], self._rhs, self._rhs)
+        self._divergence(vecs, self._rhs)
         self._rhs.scale(-1.0)
         if velocity_tolerance is not None and velocity_tolerance > 0.0:
             allowed = self.divergence_per_velocity() * velocity_tolerance / max(self._rhs.norm(), 1e-300)
@@ -198,25 +196,35 @@ class ConstrainedProjection:
             grid.G[d].mult(self._phi, self._tmp[d])
             vecs[d].axpy(-1.0, self._tmp[d])
 
+    def _divergence(self, vecs, out) -> None:
+        """out <- D vecs: the divergence of three face Vecs, the pressure solve's right-hand side up to sign."""
+        out.set(0.0)
+        for d in range(3):
+            self.grid.D_proj[d].multAdd(vecs[d], out, out)
+
+    def divergence_ratio(self, y: np.ndarray) -> float:
+        """|D S C^T y|_2 / |y| for patch values y (|y| the weighted RMS [m/s]); own work vectors, since the
+        projection's may hold a caller's field."""
+        field = [v.duplicate() for v in self._vec]
+        rhs = self._rhs.duplicate()
+        for d, values in enumerate(self.spread(self.patches.to_points(y))):
+            field[d].setArray(values)
+        self._divergence(field, rhs)
+        ratio = rhs.norm() / max(self.norm(y), 1e-300)
+        for v in field + [rhs]:
+            v.destroy()
+        return ratio
+
     def divergence_per_velocity(self) -> float:
-        """c: the 2-norm of the pressure right-hand side D S C^T y per unit weighted RMS of y [m/s], for a
-        fixed pseudo-random y on the patches (once per projection). It converts a velocity error into the
-        pressure solve's residual: a relative residual e of the solve for D S C^T y leaves a velocity error
-        of about e |y|, whatever the pattern: measured, this ratio varied by +-3 % over a step's Krylov
-        directions on the seed spool (34 092 points) and by +-10 % over random patterns on the 64 patches of
-        the D/h = 16 cylinder."""
+        """c: `divergence_ratio` of a fixed pseudo-random y on the patches (once per projection). It converts
+        a velocity error into the pressure solve's residual: a relative residual e of the solve for
+        D S C^T y leaves a velocity error of about e |y|, whatever the pattern: measured, this ratio varied
+        by +-3 % over a step's Krylov directions on the seed spool (34 092 points) and by +-10 % over random
+        patterns on the 64 patches of the D/h = 16 cylinder."""
         if self._divergence_per_velocity is None:
             shape = (self.patches.count,) if self.normals is not None else (self.patches.count, 3)
             y = np.random.default_rng(0).standard_normal(shape) * (self.patch_weights() > 0)
-            field = [v.duplicate() for v in self._vec]           # the work vectors may hold a caller's field
-            rhs = self._rhs.duplicate()
-            rhs.set(0.0)
-            for d, values in enumerate(self.spread(self.patches.to_points(y))):
-                field[d].setArray(values)
-                self.grid.D_proj[d].multAdd(field[d], rhs, rhs)
-            self._divergence_per_velocity = rhs.norm() / max(self.norm(y), 1e-300)
-            for v in field + [rhs]:
-                v.destroy()
+            self._divergence_per_velocity = self.divergence_ratio(y)
         return self._divergence_per_velocity
 
     @property

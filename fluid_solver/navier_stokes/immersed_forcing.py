@@ -224,17 +224,18 @@ class ImmersedForcing:
         # of the velocity change (the result), both held to rtol only (the 2-level Stokes cylinder: 18 ->
         # 8 iterations for each of these solves)
         inner = PRESSURE_RTOL_FACTOR * self.rtol
+        target_scale = projection.norm(patches.mean(target))        # the points' velocity scale [m/s]
         if interpolated is None:
             # the start's pressure solve to the velocity error an apply of coefficient 1 may leave
             # (ConstrainedProjection.inner_rtol), PRESSURE_RTOL_FACTOR tol, with the points' velocities as
             # the scale (the solve's scale is at least theirs): its right-hand side nearly cancels (see
             # ConstrainedProjection.project; the seed spool: 8 -> 5 multigrid iterations)
-            start_tolerance = PRESSURE_RTOL_FACTOR * self.rtol * projection.norm(patches.mean(target))
+            start_tolerance = PRESSURE_RTOL_FACTOR * self.rtol * target_scale
             interpolated = projection.apply(patches.to_points(start), base=u_star, diffusion=diffusion,
                                             inner_rtol=inner, velocity_tolerance=start_tolerance)
             start_pressure = projection.last_pressure.getArray(readonly=True).copy()
         residual = target - interpolated                   # C U - C J P (u* + S C^T x0)
-        scale = max(projection.norm(patches.mean(target)), projection.norm(patches.mean(interpolated)))
+        scale = max(target_scale, projection.norm(patches.mean(interpolated)))
         z, its, residual = projection.solve(start, residual, self.rtol * scale, self.max_iterations,
                                             diffusion=diffusion)
         self.last_iterations = its

@@ -87,15 +87,8 @@ def test_a_pressure_solve_to_a_velocity_tolerance_meets_it_on_a_field_whose_dive
     assert iterations_velocity < iterations_relative / 2, (iterations_velocity, iterations_relative)
     # the conversion does not depend on the pattern much: another random pattern's right-hand side per m/s
     # (measured 0.84-0.92 of c on these 64 patches; +-3 % over a step's Krylov directions on the seed spool)
-    other = patches.to_points(rng.standard_normal(shape))
-    rhs = projection.solver.p.duplicate()
-    rhs.set(0.0)
-    for d, values in enumerate(projection.spread(other)):
-        base[d].setArray(values)
-        projection.grid.D_proj[d].multAdd(base[d], rhs, rhs)
-    ratio = rhs.norm() / projection.norm(patches.mean(other)) / projection.divergence_per_velocity()
+    ratio = projection.divergence_ratio(rng.standard_normal(shape)) / projection.divergence_per_velocity()
     assert 0.75 <= ratio <= 1.25, ratio
-    rhs.destroy()
     for v in base:
         v.destroy()
 
