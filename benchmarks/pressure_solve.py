@@ -129,7 +129,7 @@ def dmda_reference(n_points, repeat, rtol, levels):
             "first_solve_s": first, "ksp": "cg", "pc": f"mg ({levels} levels, DMDA)"}
 
 
-def amr(base=(32, 16, 8), n_levels=2, ksp_type="gmres", repeat=3, rtol=1e-8, options="", covered="pair"):
+def amr(base=(32, 16, 8), n_levels=2, ksp_type="fgmres", repeat=3, rtol=1e-8, options="", covered="pair"):
     """The composite pressure solve on the pipe-like body (see the module docstring): a dict of
     unknowns, iterations, solve_s, per_unknown_s, setup times, the true relative residual, MG level sizes."""
     from petsc4py import PETSc
@@ -264,7 +264,7 @@ def main(argv=None):
     ap.add_argument("--base", type=int, nargs=3, default=[32, 16, 8], metavar=("NX", "NY", "NZ"),
                     help="--amr: base grid cells")
     ap.add_argument("--levels", type=int, default=2, help="--amr: refined levels")
-    ap.add_argument("--ksp", choices=("gmres", "cg", "bcgs"), default="gmres", help="--amr: Krylov method")
+    ap.add_argument("--ksp", choices=("fgmres", "gmres", "cg", "bcgs"), default="fgmres", help="--amr: Krylov method")
     ap.add_argument("--prolongation", choices=("pair", "mean"), default="pair",
                     help="--amr: covered coarse cells in the MG prolongation: mean of 2 opposite children "
                          "(default) or of all 8 (the earlier rule)")

@@ -25,7 +25,7 @@ def test_amr_mode_prints_finite_fields_and_converges(capsys):
     assert printed["converged_reason"] > 0 and 0 < printed["iterations"] <= 20
     assert printed["relative_residual"] < rtol            # true residual ||b - A x|| / ||b||, zero guess
     assert printed["mac_vs_poisson"] < 1e-12              # -sum D_flux G = CompositePoisson
-    assert printed["options"]["ksp_type"] == "gmres" and printed["smoother"] == "richardson/sor"
+    assert printed["options"]["ksp_type"] == "fgmres" and printed["smoother"] == "richardson/sor"
     assert ref["iterations"] > 0 and abs(ref["unknowns"] / printed["unknowns"] - 1) < 0.5
 
 

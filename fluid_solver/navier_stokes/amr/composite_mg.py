@@ -31,7 +31,7 @@ from .hierarchy import AMRHierarchy
 from .leaves import LeafNumbering
 
 # Recommended PETSc options (name -> value, no leading dash) for the pressure KSP of levels > 0, with the
-# PCMG of `levels` + `configure_pcmg`. GMRES because the composite operator is nonsymmetric; one symmetric
+# PCMG of `levels` + `configure_pcmg`. (Flexible) GMRES because the composite operator is nonsymmetric; one symmetric
 # SOR sweep (Richardson) before and after the coarse correction on every level; LU on the coarsest level
 # (with a constant null space, i.e. no outflow face, use "svd", or "redundant" + "mg_coarse_redundant_pc_type":
 # "svd" in parallel, as linear_solvers.py does). Measured on the pipe-like body (benchmarks/pressure_solve.py
@@ -39,7 +39,7 @@ from .leaves import LeafNumbering
 # DMDA, against 10 iterations and ~1.8-2.3x for Chebyshev(2)/Jacobi. Set the KSP's options prefix before
 # calling configure_pcmg (PCMG names its smoothers with the prefix it has when the levels are created).
 DEFAULT_PRESSURE_OPTIONS = {
-    "ksp_type": "gmres",
+    "ksp_type": "fgmres",            # GMRES would apply the V-cycle once more per solve (composite_grid.py)
     "ksp_norm_type": "unpreconditioned",
     "mg_levels_ksp_type": "richardson",
     "mg_levels_pc_type": "sor",
