@@ -53,7 +53,7 @@ log = logging.getLogger(__name__)
 #: composite operators are nonsymmetric (coarse-fine ghosts): right-preconditioned GMRES, so the residual
 #: norm is the unpreconditioned one as on the uniform grid. Flexible GMRES: it keeps each M^-1 v_k, so the
 #: solution needs no further V-cycle, where GMRES applies M^-1 once more to the combined basis vector at
-#: the end of every solve (11 V-cycles instead of 12 for a 1e-8 solve of 11 iterations; the IB projection's
+#: the end of every solve (11 V-cycles instead of 12 for a 1e-10 solve of 11 iterations; the IB projection's
 #: inner solves take 2-7). Measured on the seed spool late in the pluck: 2.79 s per step against 3.37 s,
 #: with the same iterations (docs/fsi.md)
 #: smoother: one SOR sweep (amr/composite_mg.DEFAULT_PRESSURE_OPTIONS, measured 1.6-1.8x the uniform DMDA

@@ -159,3 +159,26 @@ def test_serial_base_coarsens_below_512_cells_only_by_full_halvings(base, with_n
     assert closed.pressure_has_null_space and not outflow.pressure_has_null_space
     assert [m.shape[0] for m in levels(h, closed)[0]] == with_null_space
     assert [m.shape[0] for m in levels(h, outflow)[0]] == with_outflow
+
+
+@pytest.mark.parametrize("ksp_type,extra_applies", [("fgmres", 0), ("gmres", 1)])
+def test_default_krylov_method_applies_the_multigrid_once_per_iteration(ksp_type, extra_applies):
+    """The composite pressure solve's default Krylov method (DEFAULT_PRESSURE_OPTIONS, FGMRES) applies the
+    V-cycle once per iteration; right-preconditioned GMRES applies it once more per solve to form its
+    solution x0 + M^-1 V y (the reason for the default: the IB projection's inner solves take 2-7
+    iterations, docs/amr.md). PCApply is counted from PETSc's event log."""
+    from fluid_solver.navier_stokes.amr.composite_mg import DEFAULT_PRESSURE_OPTIONS
+    from fluid_solver.navier_stokes.linear_solvers import init_petsc
+    PETSc = init_petsc()
+    assert DEFAULT_PRESSURE_OPTIONS["ksp_type"] == "fgmres"
+    h = pipe_hierarchy((16, 8, 4))
+    bounds = Boundaries({"x_min": "outflow", "x_max": "outflow", "z_min": "periodic", "z_max": "periodic"})
+    PETSc.Log.begin()
+    event = PETSc.Log.Event("PCApply")
+    before = event.getPerfInfo()["count"]
+    opts = dict(DEFAULT_PRESSURE_OPTIONS, ksp_type=ksp_type, ksp_rtol="1e-10", ksp_pc_side="right")
+    reason, its, _ = krylov_pipe(PETSc, h, bounds, opts, "all")
+    applies = event.getPerfInfo()["count"] - before
+    # (PETSc counts an event nested in itself once: the coarsest level's LU inside the V-cycle is not added)
+    assert reason > 0 and its > 3
+    assert applies == its + extra_applies, (applies, its)
