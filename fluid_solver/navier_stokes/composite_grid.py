@@ -36,6 +36,7 @@ from .amr.composite_faces import SELF_OFFSETS, FaceValues, cross_offsets
 from .amr.composite_fluxes import InterfaceFluxes
 from .amr.composite_fluxes import laplacian as conservative_laplacian
 from .amr.composite_mac import CompositeMAC
+from .amr.composite_mg import DEFAULT_PRESSURE_OPTIONS
 from .amr.composite_poisson import CompositePoisson
 from .amr.hierarchy import AMRHierarchy, build_hierarchy
 from .amr.leaves import LeafNumbering
@@ -58,9 +59,11 @@ log = logging.getLogger(__name__)
 #: with the same iterations (docs/fsi.md)
 #: smoother: one SOR sweep (amr/composite_mg.DEFAULT_PRESSURE_OPTIONS, measured 1.6-1.8x the uniform DMDA
 #: multigrid per unknown, docs/amr.md)
-PRESSURE_DEFAULTS = ("-ksp_type fgmres -ksp_pc_side right -pc_type mg -mg_levels_ksp_type richardson "
-                     "-mg_levels_pc_type sor -mg_levels_ksp_max_it 1 -ksp_rtol 1e-10 "
-                     "-ksp_norm_type unpreconditioned")
+#: the Krylov method and smoother are composite_mg's recommendation (one place to change them); the coarse
+#: solve is linear_solvers' (redundant LU across the ranks), not its serial LU
+PRESSURE_DEFAULTS = " ".join([f"-{key} {DEFAULT_PRESSURE_OPTIONS[key]}" for key in (
+    "ksp_type", "ksp_norm_type", "mg_levels_ksp_type", "mg_levels_pc_type", "mg_levels_ksp_max_it")]
+    + ["-ksp_pc_side right -pc_type mg -ksp_rtol 1e-10"])
 VELOCITY_DEFAULTS = "-ksp_type gmres -ksp_pc_side right -pc_type jacobi -ksp_rtol 1e-10 -ksp_atol 1e-12"
 
 
