@@ -111,13 +111,16 @@ class ImmersedBody:
         return self.last_result
 
     def loads(self, density: float, kinematics_old: np.ndarray, kinematics_new: np.ndarray, dt: float,
-              acceleration: np.ndarray | None = None) -> np.ndarray:
+              acceleration: np.ndarray | None = None, lagrangian_force: np.ndarray | None = None) -> np.ndarray:
         """(n, 6) force [N] and moment [N m] of the fluid on the beam nodes for the last forcing:
         -rho sum F_L dV_L mapped to the nodes, plus the internal-fluid inertia correction, with the node
-        accelerations (n, 6) given, or else (kinematics_new - kinematics_old) / dt."""
+        accelerations (n, 6) given, or else (kinematics_new - kinematics_old) / dt; lagrangian_force: (m, 3)
+        [m/s^2] to map instead of the last forcing's (a corrected one, layer_correction.py)."""
         if self.last_result is None:
             raise RuntimeError("no forcing has been applied yet")
-        ib = immersed_boundary_loads(self.last_result.lagrangian_force, self.operators.lagrangian_volume,
+        if lagrangian_force is None:
+            lagrangian_force = self.last_result.lagrangian_force
+        ib = immersed_boundary_loads(lagrangian_force, self.operators.lagrangian_volume,
                                      density, self.positions, self.surface, self.interface, kinematics_new)
         if acceleration is not None:
             return ib + internal_fluid_inertia_from_acceleration(self.interface, kinematics_new, acceleration,

@@ -7,9 +7,10 @@ Keys (all optional; `IMMERSED_BOUNDARY_PROPERTIES` is the JSON-schema fragment f
   forcing_iterations N_f of multi-direct forcing
   kernel             "roma3" | "peskin4" | "hat2"
   retraction         Breugem's inward retraction of the points, in finest-level grid spacings
-                     (default 0.5 no_slip, 0.3 no_penetration; 0.3 for no_slip with the hat2 kernel)
+                     (default 0.4 no_slip, 0.3 no_penetration; 0.3 for no_slip with the hat2 kernel)
   spacing            Lagrangian point spacing, in finest-level grid spacings (1.0)
   constraint         "no_slip" | "no_penetration" (free slip: force the normal velocity only)
+  layer_correction   "auto" | "none" | a: the thin Stokes layer's wall-shear correction (layer_correction.py)
 """
 from __future__ import annotations
 
@@ -58,7 +59,7 @@ IMMERSED_BOUNDARY_PROPERTIES = {
                               "(roma3: <= 1 % where the layer is resolved); docs/fsi.md)"},
     "retraction": {"type": ["number", "null"], "minimum": 0.0, "default": None,
                    "description": "Breugem's inward retraction of the Lagrangian points, in grid spacings h "
-                                  "of the finest level (0 = points on the surface); default (null) 0.5 for "
+                                  "of the finest level (0 = points on the surface); default (null) 0.4 for "
                                   "no_slip (0.3 with kernel hat2), 0.3 for no_penetration: where each "
                                   "constraint's effective surface meets the body (docs/fsi.md, "
                                   "docs/wet_modes.md)"},
@@ -66,6 +67,15 @@ IMMERSED_BOUNDARY_PROPERTIES = {
                 "description": "distance between Lagrangian points, in grid spacings h of the finest level"},
     "constraint": {"enum": ["no_slip", "no_penetration"], "default": "no_slip",
                    "description": "no_slip: force all velocity components; no_penetration: only the normal one"},
+    "layer_correction": {"anyOf": [{"enum": ["auto", "none"]}, {"type": "number", "minimum": 0.0}],
+                         "default": "auto",
+                         "description": "no_slip with forcing projection: the tangential point forces corrected "
+                                        "for the second-order error of a thin unsteady viscous layer, "
+                                        "F - a (h^2/nu) dF/dt (low-passed above the frequency of a 0.5 h "
+                                        "layer); auto: the kernel's a from the one-dimensional discrete "
+                                        "Stokes layer (roma3 0.074, peskin4 0.100, hat2 0.085); none: "
+                                        "uncorrected; a number: that a. The Stokes cylinder's damping at "
+                                        "delta = 1.28 h, D/h = 16: -4.5 % instead of -13 % (docs/fsi.md)"},
     "operator_rtol": {"type": "number", "exclusiveMinimum": 0.0, "maximum": 0.1, "default": 1.0e-4,
                       "description": "added-mass operator (`fsi modes --wet`, the IQN-ILS Jacobian): relative "
                                      "residual of the impulsive projection's constraints (the normal "
@@ -85,13 +95,15 @@ IMMERSED_BOUNDARY_PROPERTIES = {
 }
 
 _DEFAULTS = {key: spec["default"] for key, spec in IMMERSED_BOUNDARY_PROPERTIES.items()}
-#: the retraction [h] at which the measured added mass meets the exact one: no_slip with the IB projection,
-#: the Stokes cylinder at D/h = 8 and 16 (zero error at 0.53 h and 0.47 h, docs/fsi.md); no_penetration, the
+#: the retraction [h] at which the measured added mass meets the exact one: no_slip with the IB projection and
+#: its layer correction, the Stokes cylinder at D/h = 16 in an unbounded fluid (C_a -1.9 % at 0.45 h, -0.8 % at
+#: 0.4 h for beta = 20; +0.4 % at 0.4 h for beta = 50: docs/fsi.md; the 8 D box's confinement, +2 %, had put
+#: it at 0.5 h); no_penetration, the
 #: impulsive (potential-flow) added mass of the sphere and the cylinder (docs/wet_modes.md); with the linear
 #: hat kernel the no_slip surface lies nearer the points (the Stokes cylinder at D/h = 16, beta = 20: C_a
 #: +1.1 % at 0.3 h, -1.5 % at 0.35 h, -3.0 % at 0.4 h; docs/fsi.md). Keyed by (constraint, kernel); a
 #: kernel not listed takes its constraint's entry under None
-RETRACTION_DEFAULT_H = {("no_slip", None): 0.5, ("no_penetration", None): 0.3, ("no_slip", "hat2"): 0.3}
+RETRACTION_DEFAULT_H = {("no_slip", None): 0.4, ("no_penetration", None): 0.3, ("no_slip", "hat2"): 0.3}
 #: the two-level preconditioner's local radius [lattice cubes] where the deflation is on (ib_local_operator.py:
 #: radius 1 gave 17 iterations, 2 gave 8 at 125 probes, 3 gave 7 at 343 on the seed spool's first try)
 LOCAL_RADIUS_DEFAULT = 2

@@ -70,6 +70,8 @@ class NavierStokesParticipant(FluidSolver):
         self._kin_trial = None
         self.slip = []              # per committed step: max slip after the forcing [m/s]
         self._added_mass = None     # the impulsive-projection operator, built on first use
+        self.layer = None           # the thin viscous layer's wall-shear correction (no_slip projection)
+        self.lagrangian_force = None  # the point forces the last solve's loads map
         self.forcing = None         # the stepper's immersed-boundary hook (immersed_forcing.py)
         self._projection_iterations = []
 
@@ -105,6 +107,7 @@ class NavierStokesParticipant(FluidSolver):
                                        local_radius=ib["projection_local_radius"],
                                        announce_setup=self.announce_setup)
         s.body_forcing = self.forcing
+        self.layer = self._layer_correction(ib, finest_spacing(self.config))
         self._kin_now = np.array(kinematics, dtype=np.float64).reshape(-1, 12)
         self._follow_body(self._kin_now)            # a refined grid refines around it before the first step
         self.body.place_on(grid.immersed_box(), grid.immersed_face_map())
@@ -114,6 +117,22 @@ class NavierStokesParticipant(FluidSolver):
                       else f"direct forcing, N_f = {self.body.forcing_iterations}")
             log.info("navier_stokes: immersed body of %d Lagrangian points on %d beam nodes (%s, %s, %s)",
                      self.body.surface.area.size, self.n_nodes, self.body.kernel.name, method, self.body.constraint)
+
+    def _layer_correction(self, ib: dict, spacing: float):
+        """The wall-shear correction of a thin viscous layer (immersed_boundary/layer_correction.py) for a
+        no-slip body under the IB projection (the model's constraint), or None."""
+        from ..immersed_boundary.kernels import get_kernel
+        from ..immersed_boundary.layer_correction import LayerCorrection, layer_coefficient
+
+        choice = ib["layer_correction"]
+        if choice == "none" or ib["constraint"] != "no_slip" or ib["forcing"] != "projection":
+            return None
+        coefficient = (layer_coefficient(get_kernel(ib["kernel"]).function, ib["retraction"])
+                       if choice == "auto" else float(choice))
+        if self.solver.rank == 0:
+            log.info("navier_stokes: thin-layer wall-shear correction a = %.4f (%s), tau = a h^2/nu = %.3g s",
+                     coefficient, ib["kernel"] if choice == "auto" else "set", coefficient * spacing**2 / self.solver.nu)
+        return LayerCorrection(coefficient, spacing, self.solver.nu)
 
     def _follow_body(self, kinematics) -> bool:
         """Regrid around the body at `kinematics` (n, 12); on a new grid, put the body on its finest faces
@@ -146,39 +165,40 @@ class NavierStokesParticipant(FluidSolver):
 
     def _report_stokes_layer(self, dt: float) -> None:
         """Say at start up to which frequency a no-slip body's Stokes layer delta = sqrt(nu / (pi f)) is
-        resolved: at least 2 finest cells h thick, i.e. f <= f_2h = nu / (4 pi h^2). Measured on the Stokes
-        cylinder (docs/fsi.md): damping -2.5..-4 % at delta = 2 h, -11 % at 1.3 h, -19 % at 0.9 h. Warn when
-        the time step resolves frequencies above f_2h (20 steps per period), and name the settings that
-        help: more levels, the hat2 kernel (damping within 5 % down to 0.9 h at D/h 16-20, not at D/h 8),
-        or no_penetration."""
+        resolved, and warn when the time step resolves frequencies above it (20 steps per period), naming the
+        settings that help: more levels, or no_penetration. With the layer correction (the default) the
+        limit is one finest cell, delta >= h, i.e. f <= nu / (pi h^2): above it the correction's expansion
+        in (h/delta)^2 fails. Without it, two cells, f <= nu / (4 pi h^2). The figures are the Stokes
+        cylinder's in an unbounded fluid (docs/fsi.md "The damping of a thin Stokes layer")."""
         from ..immersed_boundary.case_setup import finest_spacing
 
         s = self.solver
         if s.rank != 0 or self.body.constraint != "no_slip" or s.nu <= 0.0:
             return
         h = finest_spacing(self.config)
-        f_2h = s.nu / (4.0 * np.pi * h * h)
+        cells = 1.0 if self.layer is not None else 2.0
+        f_res = s.nu / (np.pi * (cells * h) ** 2)
         f_dt = 1.0 / (20.0 * dt)
-        message = (f"navier_stokes: the no-slip body's Stokes layer sqrt(nu/(pi f)) is resolved (at least 2 "
-                   f"finest cells, h = {h:.4g} m) up to f = nu/(4 pi h^2) = {f_2h:.4g} Hz")
-        if f_dt <= f_2h:
+        formula = "nu/(pi h^2)" if cells == 1.0 else "nu/(4 pi h^2)"
+        message = (f"navier_stokes: the no-slip body's Stokes layer sqrt(nu/(pi f)) is resolved (at least "
+                   f"{cells:g} finest cell(s), h = {h:.4g} m) up to f = {formula} = {f_res:.4g} Hz")
+        if f_dt <= f_res:
             log.info("%s; the time step resolves up to %.4g Hz (20 steps per period)", message, f_dt)
             return
-        h_dt = 0.5 * np.sqrt(s.nu / (np.pi * f_dt))
-        more = int(np.ceil(np.log2(h / h_dt)))
-        if self.body.kernel.name == "hat2":
-            error = "-0.4 % at 1.6 h, -2 % at 1.3 h, -5 % at 0.9 h with D/h 16-20, -13 % at 1.0 h with D/h 8"
-            kernel_advice = ""
+        if self.layer is not None:
+            error = ("with the layer correction the damping is within LAYER_OK down to 1.1 h; "
+                     "LAYER_LOW below")
         else:
-            error = "-7 % at 1.6 h, -11 % at 1.3 h, -19 % at 0.9 h, as a second-order grid's layer"
-            kernel_advice = (", or set fluid.immersed_boundary.kernel: hat2 (the narrowest kernel; damping -5..+3 %"
-                             " down to 0.9 h at D/h 16-20, C_a +1..+3 %, point slip 1-5 % RMS)")
+            error = ("without the layer correction the damping comes out low: -7 % at 1.6 h, -11 % at 1.3 h, "
+                     "-19 % at 0.9 h, as a second-order grid's layer")
+        h_dt = np.sqrt(s.nu / (np.pi * f_dt)) / cells
+        more = int(np.ceil(np.log2(h / h_dt)))
         log.warning("%s, but the time step resolves motions up to %.4g Hz (20 steps per period): above %.4g Hz "
-                    "the viscous layer is thinner than 2 h and the damping comes out low (%s: docs/fsi.md). For "
-                    "a frequency f, refine near the body to h <= sqrt(nu/(pi f))/2 (fluid.refinement.levels; at "
-                    "%.4g Hz h <= %.3g m, %d more level(s))%s, or use fluid.immersed_boundary.constraint: "
-                    "no_penetration (the high-Stokes-number limit: potential-flow added mass, no viscous "
-                    "damping)", message, f_dt, f_2h, error, f_dt, h_dt, more, kernel_advice)
+                    "the viscous layer is thinner than %g h (%s; docs/fsi.md). For a frequency f, refine near "
+                    "the body to h <= sqrt(nu/(pi f))/%g (fluid.refinement.levels; at %.4g Hz h <= %.3g m, %d "
+                    "more level(s)), or use fluid.immersed_boundary.constraint: no_penetration (the "
+                    "high-Stokes-number limit: potential-flow added mass, no viscous damping)", message, f_dt,
+                    f_res, cells, error, cells, f_dt, h_dt, more)
 
     def solve(self, kinematics: np.ndarray) -> np.ndarray:
         s = self.solver
@@ -204,7 +224,12 @@ class NavierStokesParticipant(FluidSolver):
         rates = s.last_coefficients.derivative(kin, self._kin_now, self._kin_prev)
         acceleration = np.concatenate([rates[:, KINEMATICS_FIELDS["velocity"]],
                                        rates[:, KINEMATICS_FIELDS["angular_velocity"]]], axis=1)
-        return self.body.loads(s.rho, self._kin_now, kin, self.dt, acceleration=acceleration)
+        forces = self.body.last_result.lagrangian_force
+        if self.layer is not None:
+            forces = self.layer.correct(forces, self.body.interface_map.point_normals(kin), s.last_coefficients)
+        self.lagrangian_force = forces         # (m, 3) [m/s^2]: what the loads map, corrected or not
+        return self.body.loads(s.rho, self._kin_now, kin, self.dt, acceleration=acceleration,
+                               lagrangian_force=forces)
 
     def commit(self) -> dict[str, np.ndarray]:
         s = self.solver
@@ -217,6 +242,8 @@ class NavierStokesParticipant(FluidSolver):
             rows[f"fluid/probes/{name}/pressure"] = np.asarray(p, dtype=float)
         if self.body is not None:
             self._kin_prev, self._kin_now = self._kin_now, self._kin_trial
+            if self.layer is not None:
+                self.layer.commit()
             result = self.body.last_result
             slip = result.slip[-1] if result is not None else 0.0
             self.slip.append(slip)
@@ -310,6 +337,8 @@ class NavierStokesParticipant(FluidSolver):
                 out["ib_projection_start"] = warm
             out["ib_projection_iterations"] = np.asarray(self._projection_iterations, dtype=float)
             out.update(self.forcing.preconditioner_state())
+            if self.layer is not None:
+                out.update(self.layer.state())
         return out
 
     def restart(self, arrays: dict[str, np.ndarray]) -> None:
@@ -328,6 +357,8 @@ class NavierStokesParticipant(FluidSolver):
                 self.forcing.solutions = {self.solver.steps - 1: np.array(arrays["ib_projection_start"])}
             self._projection_iterations = [int(i) for i in arrays.get("ib_projection_iterations", [])]
             self.forcing.restore_preconditioner(arrays, self.solver.regrids)
+            if self.layer is not None:
+                self.layer.restore(arrays)
 
     # -- fields: the grid fields and the Lagrangian points -----------------------------------------------
     def _write_fields(self) -> None:

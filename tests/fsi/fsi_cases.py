@@ -111,11 +111,12 @@ def cylinder_case(cells_per_diameter: int, steps_per_period: int, box_diameters:
     return case, structure
 
 
-def cylinder_participant(cells_per_diameter: int, extra=(), steps_per_period: int = 100):
+def cylinder_participant(cells_per_diameter: int, extra=(), steps_per_period: int = 100,
+                         box_diameters: float = 8.0):
     """(case, prescribed structure, immersed Navier-Stokes participant) of the oscillating-cylinder case."""
     from fluid_solver.navier_stokes.participant import NavierStokesParticipant
 
-    case, structure = cylinder_case(cells_per_diameter, steps_per_period, extra=extra)
+    case, structure = cylinder_case(cells_per_diameter, steps_per_period, box_diameters, extra=extra)
     return case, structure, NavierStokesParticipant(case["fluid"], case_dir=ROOT)
 
 

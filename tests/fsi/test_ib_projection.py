@@ -16,12 +16,26 @@ D, F, A, RHO = 0.02, 0.05, 2.0e-4, 1000.0          # the verification case's cyl
 SPEED = A * 2.0 * np.pi * F                          # body speed amplitude [m/s]
 
 
-def defaults_cylinder(cells_per_diameter, steps_per_period, beta, extra=()):
-    """The oscillating cylinder (8 D box, slip walls) at Stokes number beta with the immersed boundary's
-    defaults: the case file's own IB keys replaced by the surface alone."""
+def defaults_cylinder(cells_per_diameter, steps_per_period, beta, extra=(), box_diameters=8.0):
+    """The oscillating cylinder (square box of slip walls, side box_diameters D) at Stokes number beta with
+    the immersed boundary's defaults: the case file's own IB keys replaced by the surface alone."""
     nu = D * D * F / beta
     return cylinder_participant(cells_per_diameter, ["fluid.immersed_boundary={surface: generated}",
-                                                     f"fluid.viscosity={nu * RHO}"] + list(extra), steps_per_period)
+                                                     f"fluid.viscosity={nu * RHO}"] + list(extra), steps_per_period,
+                                box_diameters=box_diameters)
+
+
+def unbounded_coefficients(cells_per_diameter, steps_per_period, beta, extra=()):
+    """(C_a, damping) of the unbounded fluid: runs in the 8 D and 16 D boxes, the confinement falling as
+    (D/L)^2 (benchmarks/verify_ib_projection.py `unbounded`; checked against a 24 D box to 0.02 %)."""
+    values = []
+    for box in (8.0, 16.0):
+        case, structure, fluid = defaults_cylinder(cells_per_diameter, steps_per_period, beta, extra, box)
+        t, force = run_prescribed(fluid, structure, 2 * steps_per_period, case["time"]["dt"])
+        L = case["structure"]["geometry"]["points"][1][2]
+        values.append((np.asarray(fit_force(t, force[:, 0], A, F, RHO, D, L)), force))
+    (small, _), (large, force) = values
+    return large + (large - small) / 3.0, force
 
 
 def slip_after_steps(steps_per_period, beta, steps, extra=()):
@@ -62,17 +76,14 @@ def test_the_velocity_after_the_step_meets_the_body_at_unit_diffusion_number():
     assert direct[:, 0].max() > 5 * slip[:, 0].max(), (direct, slip)
 
 
-@pytest.mark.parametrize("beta, steps_per_period", [(20.0, 25), (10.0, 25)])
+@pytest.mark.parametrize("beta, steps_per_period", [(20.0, 25), (50.0, 50)])
 def test_default_settings_give_the_stokes_added_mass_and_damping(beta, steps_per_period):
-    # D/h = 16, 2 periods, fit over the second; nu dt/h^2 = 0.51 and 1.02, Stokes layer 2.0 h and 2.9 h.
-    # Measured: C_a +0.10 % / -0.54 %, damping -2.5 % / +0.4 % (at nu dt/h^2 = 0.13: -1.4 %, -4.1 %; the
-    # table in docs/fsi.md). The issue's bounds against the exact solution: C_a within 2 %, damping within
-    # 5 % (the 8 D box's confinement, +1.1..2.1 % on C_a, is not corrected for)
+    # D/h = 16, 2 periods, fit over the second, extrapolated to the unbounded fluid of the exact solution:
+    # beta = 20 at nu dt/h^2 = 0.51 (Stokes layer 2.0 h), beta = 50 at 0.10 (1.28 h, where the layer
+    # correction does most: without it the damping is -13 %). Measured: C_a +0.4 % / +0.4 %, damping
+    # -1.9 % / -4.5 % (the table in docs/fsi.md). The issue's bounds: C_a within 2 %, damping within 5 %.
     ca_exact, damping_exact = stokes_coefficients(D, F, D * D * F / beta)
-    case, structure, fluid = defaults_cylinder(16, steps_per_period, beta)
-    t, force = run_prescribed(fluid, structure, 2 * steps_per_period, case["time"]["dt"])
-    L = case["structure"]["geometry"]["points"][1][2]
-    ca, damping = fit_force(t, force[:, 0], A, F, RHO, D, L)
+    (ca, damping), force = unbounded_coefficients(16, steps_per_period, beta)
     assert abs(ca / ca_exact - 1.0) < 0.02, (ca, ca_exact)
     assert abs(damping / damping_exact - 1.0) < 0.05, (damping, damping_exact)
     # lift: the force patches' lattice does not share the cylinder's symmetry (the operator's x-y coupling
@@ -80,32 +91,33 @@ def test_default_settings_give_the_stokes_added_mass_and_damping(beta, steps_per
     assert np.abs(force[:, 1:]).max() < 3e-4 * np.abs(force[:, 0]).max()
 
 
-def test_the_hat_kernel_gives_the_damping_of_a_layer_thinner_than_two_cells(caplog):
-    # beta = 50 at D/h = 16: the Stokes layer is 1.28 h thick, 50 steps per period (nu dt/h^2 = 0.10), 2
-    # periods, fit over the second. With roma3 the damping comes out -10.6 % (the table in docs/fsi.md);
-    # the linear hat smears the layer over one cell either side instead of 1.5 (docs/fsi.md "The damping of
-    # a thin Stokes layer"). Measured: C_a +2.0 %, damping -2.4 %, RMS point slip 2.8 %. Bounds: the
-    # issue's 5 % on the damping; on C_a its 2 % plus the 8 D box's confinement (+1.1..2.1 %, not
-    # corrected for), 3 %.
+def test_the_hat_kernel_without_the_layer_correction_keeps_its_measured_damping(caplog):
+    # The linear hat before the layer correction (layer_correction: none), as docs/fsi.md's hat2 table was
+    # measured: beta = 50 at D/h = 16 (layer 1.28 h), 50 steps per period, 8 D box, fit over the second
+    # period. Measured there: C_a +2.0 %, damping -2.4 % (Roma's kernel uncorrected: -10.6 %); the bounds
+    # are the box's own figures +-1 % (the box is not extrapolated here: this checks the documented
+    # option, not the defaults).
     beta = 50.0
     ca_exact, damping_exact = stokes_coefficients(D, F, D * D * F / beta)
-    case, structure, fluid = defaults_cylinder(16, 50, beta, ["fluid.immersed_boundary.kernel=hat2"])
+    case, structure, fluid = defaults_cylinder(16, 50, beta, ["fluid.immersed_boundary.kernel=hat2",
+                                                              "fluid.immersed_boundary.layer_correction=none"])
     with caplog.at_level("INFO", logger="fluid_solver.navier_stokes.participant"):
         t, force = run_prescribed(fluid, structure, 100, case["time"]["dt"])
-    assert fluid.body.kernel.name == "hat2"
+    assert fluid.body.kernel.name == "hat2" and fluid.layer is None
     L = case["structure"]["geometry"]["points"][1][2]
     ca, damping = fit_force(t, force[:, 0], A, F, RHO, D, L)
-    assert abs(ca / ca_exact - 1.0) < 0.03, (ca, ca_exact)
-    assert abs(damping / damping_exact - 1.0) < 0.05, (damping, damping_exact)
-    # the start-up report gives the hat kernel's own figures and does not propose the kernel in use
+    assert abs(ca / ca_exact - 1.0 - 0.020) < 0.01, (ca, ca_exact)
+    assert abs(damping / damping_exact - 1.0 + 0.024) < 0.01, (damping, damping_exact)
+    # without the correction the start-up report gives the two-cell limit and says the damping is low
     (record,) = [r for r in caplog.records if "Stokes layer" in r.getMessage()]
-    assert "-2 % at 1.3 h" in record.getMessage() and "kernel: hat2" not in record.getMessage()
+    assert "nu/(4 pi h^2)" in record.getMessage() and "without the layer correction" in record.getMessage()
 
 
 @pytest.mark.parametrize("beta, cells, warns", [(100.0, 8, True), (10.0, 16, False)])
 def test_an_unresolved_stokes_layer_is_reported_at_start(beta, cells, warns, caplog):
-    # f_2h = nu / (4 pi h^2): the frequency up to which the Stokes layer is 2 cells thick. beta = 100 at
-    # D/h = 8 (delta = 0.45 h at the motion's frequency) warns; beta = 10 at D/h = 16 (2.85 h) does not.
+    # With the layer correction (the default) f_h = nu / (pi h^2): the frequency up to which the Stokes
+    # layer is a cell thick. beta = 100 at D/h = 8 (delta = 0.45 h at the motion's frequency) warns; beta =
+    # 10 at D/h = 16 (2.85 h) does not.
     case, structure, fluid = defaults_cylinder(cells, 25, beta)
     fluid.initialize(structure.interface(), structure.initial_kinematics())
     with caplog.at_level("INFO", logger="fluid_solver.navier_stokes.participant"):
@@ -113,17 +125,17 @@ def test_an_unresolved_stokes_layer_is_reported_at_start(beta, cells, warns, cap
     records = [r for r in caplog.records if "Stokes layer" in r.getMessage()]
     assert len(records) == 1
     h = D / cells
-    f_2h = (D * D * F / beta) / (4 * np.pi * h * h)
-    assert f"{f_2h:.4g} Hz" in records[0].getMessage()
+    f_h = (D * D * F / beta) / (np.pi * h * h)
+    assert f"{f_h:.4g} Hz" in records[0].getMessage()
     assert (records[0].levelname == "WARNING") == warns
     if warns:
-        assert "fluid.refinement.levels" in records[0].getMessage()
-        assert "fluid.immersed_boundary.kernel: hat2" in records[0].getMessage()
-        # the levels that make h <= delta/2 at the time step's frequency 1/(20 dt): 1.25 f here, 3 levels
+        message = records[0].getMessage()
+        assert "fluid.refinement.levels" in message and "constraint: no_penetration" in message
+        # the levels that make h <= delta at the time step's frequency 1/(20 dt): 1.25 f here, 2 levels
         f_dt = 1.0 / (20.0 * case["time"]["dt"])
-        h_dt = 0.5 * np.sqrt((D * D * F / beta) / (np.pi * f_dt))
-        assert int(np.ceil(np.log2(h / h_dt))) == 3
-        assert f"h <= {h_dt:.3g} m, 3 more level(s)" in records[0].getMessage()
+        h_dt = np.sqrt((D * D * F / beta) / (np.pi * f_dt))
+        assert int(np.ceil(np.log2(h / h_dt))) == 2
+        assert f"h <= {h_dt:.3g} m, 2 more level(s)" in message
 
 
 def test_the_step_responds_to_the_interface_velocity_with_the_added_mass_operator():

@@ -45,7 +45,8 @@ def test_coupling_iterations_are_pure_to_the_projection_tolerance_and_loads_cons
         fluid.commit()
         structure.commit()
     body = fluid.body
-    F_L = body.last_result.lagrangian_force
+    F_L = fluid.lagrangian_force           # the IB's point forces, the thin-layer correction applied
+    assert fluid.layer is not None and np.abs(F_L - body.last_result.lagrangian_force).max() > 0
     dV = body.operators.lagrangian_volume
     # total force: -rho sum F_L dV_L + rho V dv/dt of the internal fluid, with the fluid's BDF2 weights
     a0, a1, a2 = 1.5 / dt, -2.0 / dt, 0.5 / dt

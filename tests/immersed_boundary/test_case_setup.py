@@ -22,12 +22,13 @@ def test_spacing_periodicity_and_defaults():
     assert finest_spacing(FLUID) == pytest.approx(2.0 / 64 / 2)
     np.testing.assert_array_equal(periodic_axes(FLUID), [False, False, True])
     config = immersed_boundary_config(FLUID)
-    assert config["retraction"] == 0.5 and config["spacing"] == 1.0 and config["constraint"] == "no_slip"
+    assert config["retraction"] == 0.4 and config["spacing"] == 1.0 and config["constraint"] == "no_slip"
     assert config["forcing"] == "projection" and config["viscous_forcing"] == "implicit"
     # the retraction's default follows the constraint (each one's effective surface, docs/fsi.md)
     free_slip = immersed_boundary_config({"immersed_boundary": {"constraint": "no_penetration"}})
     assert free_slip["retraction"] == 0.3
-    assert immersed_boundary_config({"immersed_boundary": {"retraction": 0.4}})["retraction"] == 0.4
+    assert immersed_boundary_config({"immersed_boundary": {"retraction": 0.45}})["retraction"] == 0.45
+    assert config["layer_correction"] == "auto"
     # and the kernel's, with no_slip: the linear hat's effective surface lies nearer its points
     assert immersed_boundary_config({"immersed_boundary": {"kernel": "hat2"}})["retraction"] == 0.3
     assert immersed_boundary_config({"immersed_boundary": {"kernel": "hat2", "constraint": "no_penetration"}}
@@ -41,7 +42,7 @@ def test_generated_surface_spans_the_periodic_direction_without_caps():
     beam = straight_beam([0, 0, 0], [0, 0, 0.5], 10, 0.2)
     surface = surface_for_case(FLUID, beam)
     h = finest_spacing(FLUID)
-    R = 0.1 - 0.5 * h
+    R = 0.1 - 0.4 * h                                                  # the default retraction
     assert surface.total_area == pytest.approx(2 * np.pi * R * 0.5, rel=1e-12)     # tube only, retracted
 
 
@@ -64,7 +65,7 @@ def test_a_case_without_a_fluid_grid_uses_sixteen_points_per_diameter():
     beam = straight_beam([0, 0, 0], [1.0, 0, 0], 4, 0.32)
     surface = surface_for_case({"solver": "strip_theory"}, beam)
     h = 0.32 / 16
-    R = 0.16 - 0.5 * h          # the no-slip default retraction
+    R = 0.16 - 0.4 * h          # the no-slip default retraction
     assert surface.total_area == pytest.approx(2 * np.pi * R * 1.0 + 2 * np.pi * R**2, rel=1e-12)
     override = surface_for_case({"solver": "strip_theory"}, beam, grid_spacing=0.04)
     assert override.n_points < surface.n_points
