@@ -53,10 +53,9 @@ IMMERSED_BOUNDARY_PROPERTIES = {
     "forcing_iterations": {"type": "integer", "minimum": 1, "default": 3,
                            "description": "forcing direct: multi-direct-forcing iterations per time step"},
     "kernel": {"enum": ["roma3", "peskin4", "hat2"], "default": "roma3",
-               "description": "regularised delta: roma3 (3 points per axis), peskin4 (4), hat2 (the linear "
-                              "hat, 2: with no_slip the damping of a Stokes layer 0.9-1.6 cells thick within "
-                              "5 % at D/h 16-20, against -7..-19 % with roma3, at an RMS point slip of 1-5 % "
-                              "(roma3: <= 1 % where the layer is resolved); docs/fsi.md)"},
+               "description": "regularised delta: roma3 (3 points per axis; the verified default), peskin4 "
+                              "(4), hat2 (the linear hat, 2; its no-slip figures in docs/fsi.md predate the "
+                              "layer correction, at an RMS point slip of 1-5 %)"},
     "retraction": {"type": ["number", "null"], "minimum": 0.0, "default": None,
                    "description": "Breugem's inward retraction of the Lagrangian points, in grid spacings h "
                                   "of the finest level (0 = points on the surface); default (null) 0.4 for "

@@ -186,8 +186,8 @@ class NavierStokesParticipant(FluidSolver):
             log.info("%s; the time step resolves up to %.4g Hz (20 steps per period)", message, f_dt)
             return
         if self.layer is not None:
-            error = ("with the layer correction the damping is within LAYER_OK down to 1.1 h; "
-                     "LAYER_LOW below")
+            error = ("with the layer correction the Stokes cylinder's damping is within 5 % down to 0.9 h at "
+                     "D/h 8-20; thinner layers are beyond the correction's expansion in (h/delta)^2 and untested")
         else:
             error = ("without the layer correction the damping comes out low: -7 % at 1.6 h, -11 % at 1.3 h, "
                      "-19 % at 0.9 h, as a second-order grid's layer")
@@ -195,10 +195,10 @@ class NavierStokesParticipant(FluidSolver):
         more = int(np.ceil(np.log2(h / h_dt)))
         log.warning("%s, but the time step resolves motions up to %.4g Hz (20 steps per period): above %.4g Hz "
                     "the viscous layer is thinner than %g h (%s; docs/fsi.md). For a frequency f, refine near "
-                    "the body to h <= sqrt(nu/(pi f))/%g (fluid.refinement.levels; at %.4g Hz h <= %.3g m, %d "
+                    "the body to h <= sqrt(nu/(pi f))%s (fluid.refinement.levels; at %.4g Hz h <= %.3g m, %d "
                     "more level(s)), or use fluid.immersed_boundary.constraint: no_penetration (the "
                     "high-Stokes-number limit: potential-flow added mass, no viscous damping)", message, f_dt,
-                    f_res, cells, error, cells, f_dt, h_dt, more)
+                    f_res, cells, error, "" if cells == 1.0 else "/2", f_dt, h_dt, more)
 
     def solve(self, kinematics: np.ndarray) -> np.ndarray:
         s = self.solver
