@@ -39,7 +39,7 @@ fluid:
   domain: {lower: [-0.32, -0.32, 0.0], upper: [0.32, 0.32, 0.48]}
   base_cells: [48, 48, 36]
   boundaries: {x_min: slip, x_max: slip, y_min: slip, y_max: slip, z_min: slip, z_max: slip}
-  immersed_boundary: {surface: generated}    # the defaults: IB projection, no_slip, retraction 0.5 h
+  immersed_boundary: {surface: generated}    # the defaults: IB projection, no_slip, retraction 0.4 h, layer correction
 structure:
   solver: timoshenko
   ranks: 1

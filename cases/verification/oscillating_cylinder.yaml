@@ -24,7 +24,7 @@ fluid:
   domain: {lower: [-0.08, -0.08, 0.0], upper: [0.08, 0.08, 0.0025]}
   base_cells: [128, 128, 2]
   boundaries: {x_min: slip, x_max: slip, y_min: slip, y_max: slip, z_min: periodic, z_max: periodic}
-  immersed_boundary: {surface: generated}    # the defaults: IB projection, retraction 0.5 h (docs/fsi.md)
+  immersed_boundary: {surface: generated}    # the defaults: IB projection, retraction 0.4 h, layer correction (docs/fsi.md)
 structure:
   solver: prescribed
   ranks: 1
