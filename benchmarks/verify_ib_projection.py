@@ -31,12 +31,13 @@ D, F, A, RHO = 0.02, 0.05, 2.0e-4, 1000.0
 #: (beta, D/h on the finest level, steps per period, levels) of the table in docs/fsi.md, each in the 8 D and
 #: 16 D boxes and extrapolated to the unbounded fluid
 ROWS = [(10, 16, 25, 0), (20, 16, 25, 0), (20, 16, 50, 0), (20, 16, 100, 0), (25, 20, 80, 0),
-        (50, 20, 50, 0), (50, 16, 50, 0), (100, 20, 50, 0), (100, 16, 50, 0),
+        (50, 20, 50, 0), (50, 16, 50, 0), (100, 20, 50, 0), (100, 16, 50, 0), (20, 8, 50, 0),
         (50, 32, 50, 2), (100, 40, 50, 2)]                                 # refined until delta >= 2 h
-#: rows run in the 8 D box only (the 16 D box would take 10-15 min each): the diffusion number's low end and
-#: the order in h at beta = 20; docs/fsi.md gives them the 8 D -> unbounded shift of their (beta, 16, 50) row
-#: (the confinement is the far field's: it does not depend on h or dt to leading order)
-ROWS_8D = [(50, 16, 500, 0), (20, 8, 50, 0), (20, 32, 50, 0)]
+#: rows run in the 8 D box only (the 16 D box takes 10-15 min each; `--row 20 32 50` runs it): the diffusion
+#: number's low end and the finest grid of the order in h at beta = 20; docs/fsi.md gives them the 8 D ->
+#: unbounded shift of their (beta, 16, 50) row (the confinement is the far field's: it does not depend on h
+#: or dt to leading order; checked at D/h = 8 and 32 to 0.2 %)
+ROWS_8D = [(50, 16, 500, 0), (20, 32, 50, 0)]
 
 
 def measure(beta, cells, steps, levels=0, sets=(), box=8.0):
