@@ -8,7 +8,7 @@ period against the exact Stokes solution, the slip after the last step, the CG i
         [--box 8 16]
 
 Each row runs in square boxes of 8 D and 16 D with slip walls and extrapolates to the unbounded fluid of
-the exact solution (`unbounded`): the 8 D box alone adds about +2 % to C_a and +2.5 % to the damping.
+the exact solution (`stokes_reference.unbounded`): the 8 D box alone adds about +2 % to C_a and +2.5 % to the damping.
 
 A row with levels runs on a base grid 2^levels times coarser with the default refinement around the body,
 2^levels finest cells thick in z (cubic finest cells).
@@ -25,7 +25,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests" / "fsi"))
 from fsi_cases import cylinder_participant, layer_overrides, run_prescribed  # noqa: E402
-from stokes_reference import fit_force, stokes_coefficients  # noqa: E402
+from stokes_reference import fit_force, stokes_coefficients, unbounded  # noqa: E402
 
 D, F, A, RHO = 0.02, 0.05, 2.0e-4, 1000.0
 #: (beta, D/h on the finest level, steps per period, levels) of the table in docs/fsi.md, each in the 8 D and
@@ -63,18 +63,9 @@ def measure(beta, cells, steps, levels=0, sets=(), box=8.0):
             "cells": fluid.solver.discretisation.cell_counts()["cells"], "wall": wall}
 
 
-def unbounded(small: float, large: float, ratio: float) -> float:
-    """The unbounded fluid's value from runs in boxes of side L and ratio L: the slip walls' confinement
-    falls as (D/L)^2 (potential flow's first image), so X = X_large + (X_large - X_small) / (ratio^2 - 1).
-    Checked at beta = 20, D/h = 16: from 8 D and 16 D it predicts the 24 D box's C_a -3.43 % and damping
-    -6.60 %; measured -3.42 % and -6.58 % (docs/fsi.md)."""
-    return large + (large - small) / (ratio * ratio - 1.0)
-
-
 def row(beta, cells, steps, levels=0, sets=(), boxes=(8.0, 16.0)):
     runs = [measure(beta, cells, steps, levels, sets, box) for box in boxes]
     r = runs[-1]
-    cells_ = "" if len(runs) == 1 else " / ".join(str(x["cells"]) for x in runs)
     if len(runs) == 2:
         ratio = boxes[1] / boxes[0]
         ca, damping = (unbounded(runs[0][k], runs[1][k], ratio) for k in ("ca", "damping"))
@@ -84,7 +75,7 @@ def row(beta, cells, steps, levels=0, sets=(), boxes=(8.0, 16.0)):
         boxed = " | ".join(f"{100 * r[k]:+.1f} %" for k in ("ca", "damping"))
     return (f"| {beta:g} | {cells} | {levels} | {r['delta_h']:.2f} | {steps} | {r['diffusion']:.3f} | "
             f"**{100 * ca:+.1f} %** | **{100 * damping:+.1f} %** | {boxed} | "
-            f"{100 * r['slip_rms']:.2f} % / {100 * r['slip_max']:.2f} % | {r['its']:.1f} | {cells_ or r['cells']} | "
+            f"{100 * r['slip_rms']:.2f} % / {100 * r['slip_max']:.2f} % | {r['its']:.1f} | {' / '.join(str(x['cells']) for x in runs)} | "
             f"{sum(x['wall'] for x in runs):.0f} |")
 
 

@@ -38,6 +38,14 @@ def fit_force(time, force, displacement_amplitude: float, frequency: float, dens
     return m_a / scale, c / (scale * omega)
 
 
+def unbounded(small, large, ratio: float):
+    """The unbounded fluid's value of a coefficient (or array of them) from runs in square boxes of side L
+    and ratio L: the slip walls' confinement falls as (D/L)^2 (potential flow's first image), so
+    X = X_large + (X_large - X_small) / (ratio^2 - 1). Checked at beta = 20, D/h = 16: from 8 D and 16 D it
+    predicts the 24 D box's C_a -3.43 % and damping -6.60 %; measured -3.42 % and -6.58 % (docs/fsi.md)."""
+    return large + (large - small) / (ratio * ratio - 1.0)
+
+
 def discrete_stokes_layer_damping(delta_over_h: float, wall: str) -> float:
     """The in-phase (dissipative) wall shear of Stokes' second problem on a uniform second-order grid, exact
     in time, relative to the exact layer's, rho nu U / delta (delta = sqrt(2 nu / w)): what a body-fitted

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from fsi_cases import cylinder_participant, run_prescribed
-from stokes_reference import fit_force, stokes_coefficients
+from stokes_reference import fit_force, stokes_coefficients, unbounded
 
 D, F, A, RHO = 0.02, 0.05, 2.0e-4, 1000.0          # the verification case's cylinder and motion
 SPEED = A * 2.0 * np.pi * F                          # body speed amplitude [m/s]
@@ -26,8 +26,8 @@ def defaults_cylinder(cells_per_diameter, steps_per_period, beta, extra=(), box_
 
 
 def unbounded_coefficients(cells_per_diameter, steps_per_period, beta, extra=()):
-    """(C_a, damping) of the unbounded fluid: runs in the 8 D and 16 D boxes, the confinement falling as
-    (D/L)^2 (benchmarks/verify_ib_projection.py `unbounded`; checked against a 24 D box to 0.02 %)."""
+    """(C_a, damping) of the unbounded fluid from runs in the 8 D and 16 D boxes (stokes_reference.unbounded),
+    and the 16 D run's force history."""
     values = []
     for box in (8.0, 16.0):
         case, structure, fluid = defaults_cylinder(cells_per_diameter, steps_per_period, beta, extra, box)
@@ -35,7 +35,7 @@ def unbounded_coefficients(cells_per_diameter, steps_per_period, beta, extra=())
         L = case["structure"]["geometry"]["points"][1][2]
         values.append((np.asarray(fit_force(t, force[:, 0], A, F, RHO, D, L)), force))
     (small, _), (large, force) = values
-    return large + (large - small) / 3.0, force
+    return unbounded(small, large, 2.0), force
 
 
 def slip_after_steps(steps_per_period, beta, steps, extra=()):
